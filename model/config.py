@@ -68,6 +68,13 @@ class GraphWriterConfig:
     cell_size: float = 0.025
     bin_origin_margin: float = 0.25  # position bin 0 lies this far below the scan's minimum corner
     max_input_voxels: int = 24000  # per modality; larger scans are subsampled reproducibly
+    # LayerNorm on each encoder's tokens before fusion/projection. Without it the point tokens'
+    # shared offset grew ~700x during CPU training until every scan token looked alike to the LLM.
+    # SpatialLM checkpoints have no such layer, hence off by default; new models turn it on.
+    normalize_tokens: bool = False
+    # Add a learned projection of each scan token's position code (its mean xyz in bins, the code
+    # the bin tokens start from) to its embedding. Not in SpatialLM; new models turn it on.
+    scan_position_code: bool = False
     eos_token_id: int = 0
     pad_token_id: int = 0
     point_start_token_id: int = 1

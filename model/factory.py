@@ -13,7 +13,8 @@ from graphwrit3r.model.config import GraphWriterConfig, LLMConfig
 from graphwrit3r.model.encoders import encoder_config
 from graphwrit3r.model.encoders.config import SPLAT_IN_CHANNELS
 from graphwrit3r.model.network import GraphWriterModel
-from graphwrit3r.model.tokenizer import POINT_END, POINT_START, build_tokenizer
+from graphwrit3r.model.position_code import sinusoidal_bin_codes
+from graphwrit3r.model.tokenizer import POINT_END, POINT_START, bin_token_ids, build_tokenizer
 from graphwrit3r.schemas.vocab import object_classes_3dssg, predicates_3dssg
 
 LLM_SIZES: dict[str, LLMConfig] = {
@@ -56,6 +57,16 @@ def new_tokenizer():
     return build_tokenizer(words, corpus=words + [GraphWriterConfig().prompt])
 
 
+def _init_bin_embeddings(model: GraphWriterModel, tokenizer) -> None:
+    """Start the bin tokens as the smooth position code (see ``model/position_code.py``)."""
+    ids = bin_token_ids(tokenizer, model.config.bins.num_bins)
+    if ids is None:
+        return
+    weight = model.llm.get_input_embeddings().weight
+    with torch.no_grad():
+        weight[torch.tensor(ids)] = sinusoidal_bin_codes(len(ids), weight.shape[1], float(weight.std()))
+
+
 def new_model(size: str = "default", seed: int = 0, tokenizer=None, **config_overrides) -> tuple[GraphWriterModel, object]:
     """An untrained model of a named size and its tokenizer."""
     if size not in LLM_SIZES:
@@ -74,7 +85,9 @@ def new_model(size: str = "default", seed: int = 0, tokenizer=None, **config_ove
         point_end_token_id=vocab[POINT_END],
         trained_labels=list(object_classes_3dssg()),
         trained_predicates=[p for p in predicates_3dssg() if p != "none"],
-        **config_overrides,
+        **({"normalize_tokens": True, "scan_position_code": True} | config_overrides),
     )
     torch.manual_seed(seed)
-    return GraphWriterModel(config), tokenizer
+    model = GraphWriterModel(config)
+    _init_bin_embeddings(model, tokenizer)
+    return model, tokenizer

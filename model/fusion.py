@@ -19,6 +19,7 @@ class CellTokens:
 
     coords: torch.Tensor
     tokens: torch.Tensor
+    positions: torch.Tensor | None = None  # [K, 3] metres from the grid origin: mean of the token's voxels
 
 
 def cell_keys(coords: torch.Tensor) -> torch.Tensor:
@@ -47,4 +48,7 @@ def fuse(point: CellTokens | None, splat: CellTokens | None) -> CellTokens:
     if point is None:
         return splat
     pi, si = colocated(point, splat)
-    return CellTokens(coords=point.coords[pi], tokens=(point.tokens[pi] + splat.tokens[si]) / 2)
+    positions = None
+    if point.positions is not None and splat.positions is not None:
+        positions = (point.positions[pi] + splat.positions[si]) / 2
+    return CellTokens(coords=point.coords[pi], tokens=(point.tokens[pi] + splat.tokens[si]) / 2, positions=positions)

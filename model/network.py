@@ -17,6 +17,7 @@ from graphwrit3r.model.config import GraphWriterConfig
 from graphwrit3r.model.encoders import EncoderConfig, build_point_encoder, build_splat_encoder
 from graphwrit3r.model.fusion import CellTokens, colocated, fuse
 from graphwrit3r.model.inputs import EncoderInput, PreparedScene
+from graphwrit3r.model.position_code import sinusoidal_code
 
 
 @dataclass
@@ -28,8 +29,10 @@ class EncodedScene:
     fused: CellTokens
 
 
-def _run_encoder(encoder: nn.Module, inputs: Sequence[EncoderInput | None], device: torch.device) -> list[CellTokens | None]:
-    """Encode every present input of one modality in one batched call."""
+def _run_encoder(
+    encoder: nn.Module, inputs: Sequence[EncoderInput | None], device: torch.device, cell_size: float
+) -> list[CellTokens | None]:
+    """Encode every present input of one modality in one batched call; positions = pooled voxel centres."""
     present = [i for i, x in enumerate(inputs) if x is not None]
     results: list[CellTokens | None] = [None] * len(inputs)
     if not present:
@@ -39,11 +42,16 @@ def _run_encoder(encoder: nn.Module, inputs: Sequence[EncoderInput | None], devi
     batch = torch.cat(
         [torch.full((len(inputs[i].grid_coord),), b, dtype=torch.long) for b, i in enumerate(present)]
     ).to(device)
-    out = encoder(grid_coord=coords, feat=feats, batch=batch)
+    centres = (coords.to(torch.float32) + 0.5) * cell_size
+    out = encoder(grid_coord=coords, feat=feats, batch=batch, coord=centres)
     for b, i in enumerate(present):
         rows = out.batch == b
-        results[i] = CellTokens(coords=out.grid_coord[rows], tokens=out.tokens[rows])
+        results[i] = CellTokens(coords=out.grid_coord[rows], tokens=out.tokens[rows], positions=out.coord[rows])
     return results
+
+
+def _normalized(cells: CellTokens | None, norm: nn.Module) -> CellTokens | None:
+    return None if cells is None else CellTokens(cells.coords, norm(cells.tokens), cells.positions)
 
 
 class GraphWriterModel(nn.Module):
@@ -55,6 +63,11 @@ class GraphWriterModel(nn.Module):
         width = self.point_backbone.out_channels
         hidden = config.llm.hidden_size
         self.point_proj = nn.Sequential(nn.Linear(width, width), nn.GELU(), nn.Linear(width, hidden))
+        if config.normalize_tokens:
+            self.point_token_norm = nn.LayerNorm(width)
+            self.splat_token_norm = nn.LayerNorm(width)
+        if config.scan_position_code:
+            self.position_proj = nn.Linear(3 * hidden, hidden)
         self.llm = Qwen2ForCausalLM(config.llm.to_qwen2(pad_token_id=config.pad_token_id, eos_token_id=config.eos_token_id))
 
     @property
@@ -63,14 +76,31 @@ class GraphWriterModel(nn.Module):
 
     def encode(self, scenes: Sequence[PreparedScene]) -> list[EncodedScene]:
         device = self.device
-        points = _run_encoder(self.point_backbone, [s.point for s in scenes], device)
-        splats = _run_encoder(self.splat_backbone, [s.splat for s in scenes], device)
+        cell = self.config.cell_size
+        points = _run_encoder(self.point_backbone, [s.point for s in scenes], device, cell)
+        splats = _run_encoder(self.splat_backbone, [s.splat for s in scenes], device, cell)
+        if self.config.normalize_tokens:
+            points = [_normalized(t, self.point_token_norm) for t in points]
+            splats = [_normalized(t, self.splat_token_norm) for t in splats]
         return [EncodedScene(point=p, splat=s, fused=fuse(p, s)) for p, s in zip(points, splats, strict=True)]
 
     def project(self, encoded: EncodedScene) -> torch.Tensor:
         """[K, hidden] LLM-space embeddings of one scene's fused tokens."""
         tokens = encoded.fused.tokens
-        return self.point_proj(tokens.to(self.point_proj[0].weight.dtype))
+        dtype = self.point_proj[0].weight.dtype
+        embeds = self.point_proj(tokens.to(dtype))
+        if self.config.scan_position_code:
+            embeds = embeds + self.position_proj(self.position_code(encoded.fused.positions).to(dtype))
+        return embeds
+
+    def position_code(self, positions: torch.Tensor) -> torch.Tensor:
+        """[K, 3·hidden] code of token positions (metres from the grid origin) in fractional position bins."""
+        bins = self.config.bins
+        # bin 0 lies bin_origin_margin below the grid origin (see inputs.prepare_scene)
+        value = positions.to(torch.float32) + self.config.bin_origin_margin - bins.world_min
+        fractional = value / (bins.world_max - bins.world_min) * bins.num_bins
+        code = sinusoidal_code(fractional, bins.num_bins, self.config.llm.hidden_size)
+        return code.reshape(len(positions), -1)
 
     def embed_ids(self, ids: torch.Tensor) -> torch.Tensor:
         return self.llm.get_input_embeddings()(ids)

@@ -7,7 +7,6 @@ first, so a restart re-queues (or fails, with a reason) whatever was in flight â
 
 from __future__ import annotations
 
-import ctypes
 import logging
 import threading
 import time
@@ -18,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from graphwrit3r.model.io.types import GaussianSplat, PointCloud, ScanFormatError
+from graphwrit3r.model.memory import release_free_memory
 from graphwrit3r.schemas.api import ErrorInfo, JobEventType, JobStatus
 from graphwrit3r.schemas.graph import ScanInput, SceneGraph
 from graphwrit3r.schemas.options import GenerateOptions
@@ -94,19 +94,6 @@ def read_uploads(reader: ScanReader, files: list[UploadedFile]) -> PreparedScan:
             )
         )
     return prepared
-
-
-def _load_malloc_trim() -> Callable[[], None]:
-    try:
-        libc = ctypes.CDLL("libc.so.6")
-        trim = libc.malloc_trim
-    except (OSError, AttributeError):  # not glibc: nothing to do
-        return lambda: None
-    return lambda: trim(0) and None
-
-
-release_free_memory = _load_malloc_trim()
-"""Give freed heap pages back to the OS after each job, so RSS returns to its idle level (glibc only)."""
 
 
 class JobService:

@@ -11,6 +11,7 @@ import json
 import math
 import shutil
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +20,7 @@ from tqdm import tqdm
 
 from graphwrit3r.model.checkpoint import load_checkpoint, resolve_device, save_checkpoint
 from graphwrit3r.model.factory import new_model
+from graphwrit3r.model.memory import release_free_memory
 from graphwrit3r.model.network import GraphWriterModel, alignment_pairs
 from graphwrit3r.model.prompt import PromptBuilder
 from graphwrit3r.model.training.config import TrainConfig
@@ -163,9 +165,30 @@ class Trainer:
         samples = self.validation_samples()
         ce = [float(self.batch_loss([s], self.step)["ce"]) for s in samples]
         metrics = {"val_loss": float(np.mean(ce))}
+        metrics.update(self._scan_usage(samples))
         metrics.update(self._decode_scores(samples[: self.cfg.eval_decode_scenes]))
         self.model.train()
         return metrics
+
+    @torch.no_grad()
+    def _scan_usage(self, samples: list[Sample]) -> dict[str, float]:
+        """Whether the decoder reads the scan at all.
+
+        ``val_loss_swapped``: held-out loss when each scene gets another scene's scan tokens (equal
+        to ``val_loss`` for a decoder that ignores the scan). ``val_token_spread``: how much the
+        projected scan tokens differ within a scene relative to their size (near 0 = all alike).
+        """
+        if len(samples) < 2:
+            return {}
+        swapped = [replace(s, scene=samples[(i + 1) % len(samples)].scene) for i, s in enumerate(samples)]
+        spreads = []
+        for enc in self.model.encode([s.scene for s in samples]):
+            projected = self.model.project(enc).float()
+            spreads.append(float(projected.std(dim=0).mean() / projected.pow(2).mean().sqrt().clamp_min(1e-12)))
+        return {
+            "val_loss_swapped": float(np.mean([float(self.batch_loss([s], self.step)["ce"]) for s in swapped])),
+            "val_token_spread": float(np.mean(spreads)),
+        }
 
     def _decode_scores(self, samples: list[Sample]) -> dict[str, float]:
         if not samples:
@@ -250,6 +273,7 @@ class Trainer:
                     bar.write(f"step {self.step}: " + ", ".join(f"{k}={v:.4f}" for k, v in last.items()))
                 if self.step % cfg.save_every == 0 or self.step == cfg.steps or val is not None:
                     self.save(val)
+                    release_free_memory()
         finally:
             stream.close()
             bar.close()

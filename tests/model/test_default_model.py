@@ -23,3 +23,20 @@ def test_bundled_model_writes_a_graph_for_a_held_out_room():
     graph = writer.generate(point_cloud=scene.point_cloud, options={"max_objects": 40, "max_new_tokens": 1500})
     assert graph.objects, "the trained model finds objects in a held-out synthetic room"
     assert {"floor", "wall"} & {o.label for o in graph.objects}
+
+
+def test_bundled_model_reads_the_scan(tmp_path):
+    """Held-out loss with each room's own scan beats the loss with another room's scan.
+
+    The first bundled checkpoint failed this (1.007 vs 1.031): its point tokens had collapsed to
+    one vector, so it wrote the same average room for every input.
+    """
+    from graphwrit3r.model.training import TrainConfig, Trainer
+
+    trainer = Trainer(TrainConfig(
+        out_dir=str(tmp_path / "run"), init_from=str(default_model_dir()), eval_scenes=4, eval_decode_scenes=0,
+        max_input_voxels=6000, synth={"max_points": 30000, "max_splats": 30000},
+    ))
+    metrics = trainer.evaluate()
+    assert metrics["val_loss_swapped"] > 1.05 * metrics["val_loss"]
+    assert metrics["val_token_spread"] > 0.1

@@ -78,3 +78,20 @@ def test_alignment_gradient_reaches_only_the_splat_encoder(tmp_path):
     assert not point_grads or all(float(g.abs().sum()) == 0 for g in point_grads)
     assert splat_grads and any(float(g.abs().sum()) > 0 for g in splat_grads)
     assert not llm_grads or all(float(g.abs().sum()) == 0 for g in llm_grads)
+
+
+def test_scan_usage_metrics_see_a_decoder_that_ignores_the_scan(tmp_path):
+    trainer = _trainer(tmp_path, steps=1, eval_scenes=2)
+    trainer._raw = lambda split, index, modality="both": _scene(index)
+    usage = trainer._scan_usage(trainer.validation_samples())
+    assert usage["val_token_spread"] > 0.05
+    with torch.no_grad():  # a projector that outputs one constant vector: the scan carries nothing
+        trainer.model.point_proj[2].weight.zero_()
+        trainer.model.point_proj[2].bias.fill_(0.1)
+        trainer.model.position_proj.weight.zero_()
+    trainer.model.eval()
+    ignored = trainer._scan_usage(trainer.validation_samples())
+    assert ignored["val_token_spread"] < 1e-6
+    metrics = trainer.evaluate()
+    # not bit-equal: the two scans have different token counts, so positions shift
+    assert abs(metrics["val_loss_swapped"] - metrics["val_loss"]) < 1e-3
