@@ -40,6 +40,7 @@ class TrainConfig:
     max_target_tokens: int = 2048
     synth: dict = field(default_factory=dict)  # SynthConfig overrides
     data_dir: str | None = None  # train on a dataset directory instead of the endless generator
+    first_scene: int = 0  # index of the first train-split scene; a continuation run sets it past what was seen
     eval_every: int = 250
     eval_scenes: int = 16  # held-out scenes (val split) for loss; the first few are also decoded and scored
     eval_decode_scenes: int = 8

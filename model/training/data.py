@@ -118,5 +118,7 @@ class SampleStream:
                 raise item
             yield item
 
-    def close(self) -> None:
+    def close(self, timeout: float = 60.0) -> None:
+        """Stop the producer and wait for it: a thread still inside torch at interpreter exit aborts the process."""
         self._stop.set()
+        self._thread.join(timeout)

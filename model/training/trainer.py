@@ -111,7 +111,7 @@ class Trainer:
         rng = np.random.default_rng([self.cfg.seed, step])
         batch = []
         for i in range(self.cfg.batch_size * self.cfg.grad_accum):
-            index = step * self.cfg.batch_size * self.cfg.grad_accum + i
+            index = self.cfg.first_scene + step * self.cfg.batch_size * self.cfg.grad_accum + i
             modality = choose_modality(rng, self.cfg.p_drop_points, self.cfg.p_drop_splats)
             raw = self._raw("train", index, modality)
             batch.append(self._sample(raw, modality, seed=int(rng.integers(2**31))))
@@ -147,8 +147,10 @@ class Trainer:
             out = model.llm(inputs_embeds=inputs, attention_mask=mask, labels=label_batch)
         losses = {"ce": out.loss}
         alpha = alignment_alpha(step, self.cfg.steps, self.cfg.alignment_alpha)
-        align_terms = [alignment_loss(*pairs, self.align_weights) for enc in encoded if (pairs := alignment_pairs(enc)) is not None]
-        if align_terms and alpha > 0:
+        align_terms = [] if alpha <= 0 else [
+            alignment_loss(*pairs, self.align_weights) for enc in encoded if (pairs := alignment_pairs(enc)) is not None
+        ]
+        if align_terms:
             for key in ("nce", "cosine", "mse", "total"):
                 losses[f"align_{key}"] = torch.stack([t[key] for t in align_terms]).mean()
             losses["total"] = out.loss + alpha * losses["align_total"]

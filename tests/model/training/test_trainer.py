@@ -95,3 +95,14 @@ def test_scan_usage_metrics_see_a_decoder_that_ignores_the_scan(tmp_path):
     metrics = trainer.evaluate()
     # not bit-equal: the two scans have different token counts, so positions shift
     assert abs(metrics["val_loss_swapped"] - metrics["val_loss"]) < 1e-3
+
+
+def test_first_scene_moves_the_batches_to_unseen_rooms(tmp_path):
+    trainer = _trainer(tmp_path, steps=1)
+    seen: list[int] = []
+    trainer._raw = lambda split, index, modality="both": seen.append(index) or _scene(index % 2)
+    trainer.make_batch(3)
+    continued = _trainer(tmp_path / "continued", steps=1, first_scene=1000)
+    continued._raw = lambda split, index, modality="both": seen.append(index) or _scene(index % 2)
+    continued.make_batch(3)
+    assert seen == [6, 7, 1006, 1007]
