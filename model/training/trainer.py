@@ -63,7 +63,7 @@ class Trainer:
             self.model, self.tokenizer = load_checkpoint(config.init_from, device="cpu", dtype="float32")
         else:
             self.model, self.tokenizer = new_model(config.model_size, seed=config.seed, max_input_voxels=config.max_input_voxels)
-        self.model.config.training = {"config": config.to_dict()}
+        self.model.config.training = _training_record(config, self.model.config.training, resumed=resume)
         self.device = resolve_device(config.device)
         self.model.to(self.device).train()
         self.prompt = PromptBuilder(self.tokenizer, self.model.config.prompt)
@@ -280,3 +280,16 @@ class Trainer:
             stream.close()
             bar.close()
         return last
+
+
+def _training_record(config: TrainConfig, loaded: dict | None, resumed: bool) -> dict:
+    """The provenance saved in the checkpoint: this run's config plus, for a continuation, the runs before it."""
+    loaded = loaded or {}
+    if resumed:
+        earlier = loaded.get("started_from")  # same run: keep its history, take the (possibly edited) config
+    elif config.init_from:
+        earlier = loaded or None  # the checkpoint we start from, with its own history nested inside
+    else:
+        earlier = None
+    return {"config": config.to_dict()} | ({"started_from": earlier} if earlier else {})
+

@@ -106,3 +106,17 @@ def test_first_scene_moves_the_batches_to_unseen_rooms(tmp_path):
     continued._raw = lambda split, index, modality="both": seen.append(index) or _scene(index % 2)
     continued.make_batch(3)
     assert seen == [6, 7, 1006, 1007]
+
+
+def test_a_continuation_run_keeps_the_provenance_of_the_run_it_started_from(tmp_path):
+    first = _trainer(tmp_path / "a", steps=1)
+    first.train()
+    second = _trainer(tmp_path / "b", steps=1, init_from=str(tmp_path / "a" / "run" / "last"), first_scene=2)
+    record = second.model.config.training
+    assert record["config"]["first_scene"] == 2
+    assert record["started_from"]["config"]["out_dir"] == str(tmp_path / "a" / "run")
+    second.train()
+    resumed = _trainer(tmp_path / "b", steps=2, init_from=str(tmp_path / "a" / "run" / "last"), first_scene=2)
+    assert resumed.step == 1
+    assert resumed.model.config.training["config"]["steps"] == 2
+    assert resumed.model.config.training["started_from"]["config"]["out_dir"] == str(tmp_path / "a" / "run")
