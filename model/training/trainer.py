@@ -292,4 +292,3 @@ def _training_record(config: TrainConfig, loaded: dict | None, resumed: bool) ->
     else:
         earlier = None
     return {"config": config.to_dict()} | ({"started_from": earlier} if earlier else {})
-
