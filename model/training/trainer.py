@@ -110,8 +110,9 @@ class Trainer:
     def make_batch(self, step: int) -> list[Sample]:
         rng = np.random.default_rng([self.cfg.seed, step])
         batch = []
-        for i in range(self.cfg.batch_size * self.cfg.grad_accum):
-            index = self.cfg.first_scene + step * self.cfg.batch_size * self.cfg.grad_accum + i
+        per_step = self.cfg.batch_size * self.cfg.grad_accum
+        for i in range(per_step):
+            index = self.cfg.first_scene + step * per_step + i
             modality = choose_modality(rng, self.cfg.p_drop_points, self.cfg.p_drop_splats)
             raw = self._raw("train", index, modality)
             batch.append(self._sample(raw, modality, seed=int(rng.integers(2**31))))

@@ -98,13 +98,16 @@ def test_scan_usage_metrics_see_a_decoder_that_ignores_the_scan(tmp_path):
 
 
 def test_first_scene_moves_the_batches_to_unseen_rooms(tmp_path):
-    trainer = _trainer(tmp_path, steps=1)
     seen: list[int] = []
-    trainer._raw = lambda split, index, modality="both": seen.append(index) or _scene(index % 2)
-    trainer.make_batch(3)
-    continued = _trainer(tmp_path / "continued", steps=1, first_scene=1000)
-    continued._raw = lambda split, index, modality="both": seen.append(index) or _scene(index % 2)
-    continued.make_batch(3)
+
+    def recording_raw(split: str, index: int, modality: str = "both") -> RawScene:
+        seen.append(index)
+        return _scene(index % 2)
+
+    for directory, first_scene in (("first", 0), ("continued", 1000)):
+        trainer = _trainer(tmp_path / directory, steps=1, first_scene=first_scene)
+        trainer._raw = recording_raw
+        trainer.make_batch(3)
     assert seen == [6, 7, 1006, 1007]
 
 
