@@ -1,7 +1,7 @@
 """``graphwrit3r eval``: run a model over a dataset directory and print the paper-style table.
 
 Writes ``OUT/<modality>/NAME.pred.json`` and ``NAME.scores.json`` per scene, and
-``OUT/summary.json`` plus ``OUT/table.txt`` for the run.
+``OUT/summary.json`` (with per-class rows), ``OUT/table.txt`` and ``OUT/per_class.txt`` for the run.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from graphwrit3r.schemas.options import GenerateOptions
 
 from .config import MultiPredicate, ScoreConfig
 from .loaders import EvaluationDataError, discover_scenes
+from .per_class import format_per_class_table
 from .runner import EvalModality, ModelPredictor, StoredPredictions, evaluate, summary_document
 from .table import format_table
 
@@ -36,7 +37,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=None, help="directory for per-scene and summary JSON")
     parser.add_argument("--limit", type=int, default=None, help="evaluate only the first N scenes (by name)")
     parser.add_argument(
-        "--predictions", type=Path, default=None, help="score stored predictions (DIR/NAME.json) instead of a model"
+        "--predictions", type=Path, default=None, help="score stored predictions (DIR/NAME.json, or an earlier --out DIR) instead of a model"
     )
     parser.add_argument("--include-none", action="store_true", help="also rank GT 'none' edges (all other pairs)")
     parser.add_argument(
@@ -49,6 +50,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-relationships", type=int, default=None, help="decode at most N relationships")
     parser.add_argument("--max-new-tokens", type=int, default=None, help="decode at most N tokens per scene")
     parser.add_argument("--device", default=None, help="torch device for the model (default: auto)")
+    parser.add_argument(
+        "--per-class", action="store_true", help="also print per-class recall, precision and centre distance"
+    )
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
 
@@ -113,6 +117,10 @@ def run(args: argparse.Namespace) -> int:
         return 2
     table = format_table({name: result.summary(config) for name, result in results.items()})
     print(table)
+    per_class = {name: format_per_class_table(result.per_class(config)) for name, result in results.items()}
+    if args.per_class:
+        for name, text in per_class.items():
+            print(f"\n{name}, per class (IoU 0.25):\n{text}")
     for name, result in results.items():
         if result.skipped or result.errors:
             print(f"{name}: skipped {dict(result.skipped)}, errors {len(result.errors)}", file=sys.stderr)
@@ -121,4 +129,7 @@ def run(args: argparse.Namespace) -> int:
         doc = summary_document(results, config, extra)
         (args.out / "summary.json").write_text(json.dumps(doc, indent=1), encoding="utf-8")
         (args.out / "table.txt").write_text(table + "\n", encoding="utf-8")
+        (args.out / "per_class.txt").write_text(
+            "".join(f"{name}:\n{text}\n\n" for name, text in per_class.items()), encoding="utf-8"
+        )
     return 0

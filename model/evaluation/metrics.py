@@ -40,6 +40,7 @@ from graphwrit3r.schemas.vocab import object_classes_3dssg, predicates_3dssg
 from .boxes import Box, iou_matrix
 from .config import MultiPredicate, ScoreConfig
 from .matching import detection_true_positives, match_objects
+from .per_class import ClassCounts, scene_class_counts
 from .semantic import Embedder, VocabularyScorer, normalize_text, pessimistic_rank, triplet_rank
 
 INF = math.inf
@@ -69,6 +70,7 @@ class SceneScores:
     object_ranks: list[float] = field(default_factory=list)
     predicate_ranks: list[float] = field(default_factory=list)
     triplet_ranks: list[float] = field(default_factory=list)
+    per_class: dict[str, ClassCounts] = field(default_factory=dict)  # see :mod:`per_class`
 
     @property
     def label_accuracy(self) -> float:
@@ -93,6 +95,7 @@ class SceneScores:
             "object_ranks": _json_ranks(self.object_ranks),
             "predicate_ranks": _json_ranks(self.predicate_ranks),
             "triplet_ranks": _json_ranks(self.triplet_ranks),
+            "per_class": {name: counts.to_dict() for name, counts in self.per_class.items()},
         }
 
     @classmethod
@@ -115,6 +118,7 @@ class SceneScores:
             object_ranks=ranks("object_ranks"),
             predicate_ranks=ranks("predicate_ranks"),
             triplet_ranks=ranks("triplet_ranks"),
+            per_class={name: ClassCounts.from_dict(c) for name, c in data.get("per_class", {}).items()},
         )
 
 
@@ -200,6 +204,9 @@ def score_scene(pred: SceneGraph, gt: SceneGraph, config: ScoreConfig | None = N
         tp = detection_true_positives(iou, threshold, same_class)
         scores.true_positives[threshold] = tp
         scores.f1[threshold] = _f1(tp, len(pred.objects), len(gt.objects))
+    scores.per_class = scene_class_counts(
+        iou, gt_boxes, pred_boxes, gt_class, pred_top1, object_vocab, config.iou_thresholds
+    )
 
     _score_edges(scores, pred, gt, matching.gt_to_pred, gt_class, pred_probs, predicates, none_index, config)
     return scores

@@ -24,6 +24,7 @@ from graphwrit3r.schemas.options import GenerateOptions, GivenObject
 from .config import ScoreConfig
 from .loaders import EvaluationDataError, SceneFiles, load_graph_json
 from .metrics import SceneScores, ScoringError, score_scene, summarize
+from .per_class import summarize_per_class
 
 
 class EvalModality(StrEnum):
@@ -76,7 +77,11 @@ class ModelPredictor:
 
 
 class StoredPredictions:
-    """Predictions already on disk: ``DIR/<modality>/NAME.json`` or else ``DIR/NAME.json``."""
+    """Predictions already on disk: ``DIR/<modality>/NAME.json`` or else ``DIR/NAME.json``.
+
+    ``NAME.pred.json`` (what an ``eval --out DIR`` run writes) is read too, so an earlier run's
+    predictions can be scored again under another protocol without decoding again.
+    """
 
     def __init__(self, directory: Path) -> None:
         self.directory = Path(directory)
@@ -84,9 +89,11 @@ class StoredPredictions:
             raise EvaluationDataError("predictions_not_found", f"{directory} is not a directory")
 
     def __call__(self, scene: SceneFiles, modality: EvalModality, options: GenerateOptions | None) -> SceneGraph:
-        for path in (self.directory / str(modality) / f"{scene.name}.json", self.directory / f"{scene.name}.json"):
-            if path.is_file():
-                return load_graph_json(path)
+        for directory in (self.directory / str(modality), self.directory):
+            for suffix in (".json", ".pred.json"):
+                path = directory / f"{scene.name}{suffix}"
+                if path.is_file():
+                    return load_graph_json(path)
         raise SceneSkipped("missing_prediction")
 
 
@@ -100,6 +107,9 @@ class ModalityResult:
 
     def summary(self, config: ScoreConfig) -> dict[str, float]:
         return summarize(self.scores, config)
+
+    def per_class(self, config: ScoreConfig) -> dict[str, dict[str, float | int | None]]:
+        return summarize_per_class([s.per_class for s in self.scores], config.iou_thresholds)
 
 
 def evaluate(
@@ -168,6 +178,7 @@ def summary_document(results: dict[str, ModalityResult], config: ScoreConfig, ex
         summary = result.summary(config)
         doc["modalities"][name] = {
             "summary": {k: (None if math.isnan(v) else v) for k, v in summary.items()},
+            "per_class": result.per_class(config),
             "scenes_scored": len(result.scores),
             "skipped": dict(result.skipped),
             "errors": result.errors,

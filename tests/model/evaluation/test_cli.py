@@ -44,6 +44,13 @@ def test_eval_cli_scores_stored_predictions_and_writes_json(tmp_path, build, cap
     scene = json.loads((out / "pcd" / "room_b.scores.json").read_text())
     assert scene["num_matched"] == 2 and scene["object_ranks"][2] is None
     assert (out / "pcd" / "room_a.pred.json").is_file() and (out / "table.txt").read_text().strip()
+    beds = summary["modalities"]["pcd"]["per_class"]["bed"]  # room_b's prediction has no bed
+    assert (beds["gt"], beds["pred"], beds["recall@0.25"]) == (2, 1, 0.5)
+    assert "bed" in (out / "per_class.txt").read_text()
+    # An earlier run's output directory (NAME.pred.json under pcd/) can be scored again as is.
+    again = tmp_path / "again"
+    assert main(["eval", "--data", str(data), "--predictions", str(out), "--out", str(again), "--no-progress"]) == 0
+    assert json.loads((again / "summary.json").read_text())["modalities"] == summary["modalities"]
 
 
 def test_eval_cli_reports_bad_dataset_with_a_code(tmp_path, capsys):
