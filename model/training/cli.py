@@ -13,6 +13,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override one config field; VALUE is parsed as JSON when it can be")
     parser.add_argument("--out", help="output directory (overrides out_dir)")
+    parser.add_argument("--default-malloc", action="store_true",
+                        help="keep the C library's malloc defaults (see model/training/allocator.py)")
 
 
 def _parse_value(text: str):
@@ -31,7 +33,11 @@ def run(args: argparse.Namespace) -> int:
         data[key] = _parse_value(value)
     if args.out:
         data["out_dir"] = args.out
+    from graphwrit3r.model.training.allocator import keep_freed_memory
     from graphwrit3r.model.training.trainer import Trainer
+
+    if not args.default_malloc:
+        keep_freed_memory()
 
     summary = Trainer(TrainConfig.from_dict(data)).train()
     print(json.dumps(summary))
