@@ -117,10 +117,13 @@ def run(args: argparse.Namespace) -> int:
         return 2
     table = format_table({name: result.summary(config) for name, result in results.items()})
     print(table)
-    per_class = {name: format_per_class_table(result.per_class(config)) for name, result in results.items()}
+    threshold = config.iou_thresholds[0]
+    per_class = {
+        name: format_per_class_table(result.per_class(config), threshold) for name, result in results.items()
+    }
     if args.per_class:
         for name, text in per_class.items():
-            print(f"\n{name}, per class (IoU 0.25):\n{text}")
+            print(f"\n{name}, per class (IoU {threshold:g}):\n{text}")
     for name, result in results.items():
         if result.skipped or result.errors:
             print(f"{name}: skipped {dict(result.skipped)}, errors {len(result.errors)}", file=sys.stderr)

@@ -23,6 +23,7 @@ import numpy as np
 
 from .boxes import Box, center_distances
 from .matching import detection_true_positives
+from .table import format_percent
 
 
 @dataclass
@@ -108,9 +109,6 @@ def summarize_per_class(
 def format_per_class_table(rows: dict[str, dict[str, float | int | None]], threshold: float = 0.25) -> str:
     """Text table of :func:`summarize_per_class` at one IoU threshold (recall/precision in percent)."""
 
-    def percent(value: float | int | None) -> str:
-        return "-" if value is None else f"{100.0 * float(value):.1f}"
-
     width = max([len("Class"), *(len(n) for n in rows)])
     t = f"{threshold:g}"
     lines = [
@@ -121,7 +119,7 @@ def format_per_class_table(rows: dict[str, dict[str, float | int | None]], thres
         dist = row["median_center_distance"]
         lines.append(
             f"{name:<{width}} | {row['gt']:>5} {row['pred']:>5} | "
-            f"{percent(row.get(f'recall@{t}')):>7} {percent(row.get(f'precision@{t}')):>7} | "
+            f"{format_percent(row.get(f'recall@{t}')):>7} {format_percent(row.get(f'precision@{t}')):>7} | "
             f"{'-' if dist is None else f'{dist:.2f}':>7}"
         )
     return "\n".join(lines)

@@ -22,7 +22,8 @@ COLUMNS: tuple[tuple[str, str, str], ...] = (
 )
 
 
-def _cell(value: float | None) -> str:
+def format_percent(value: float | int | None) -> str:
+    """A fraction as a percent with one decimal; missing (None or NaN) prints as ``-``."""
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "-"
     return f"{100.0 * float(value):.1f}"
@@ -54,6 +55,6 @@ def format_table(summary_by_modality: Mapping[str, Mapping[str, float]]) -> str:
         summary = summary_by_modality[name]
         lines.append(
             f"{name:<{first}} |"
-            + "".join(segment([_cell(summary.get(k)) for _, k in cols]) for cols in groups.values())
+            + "".join(segment([format_percent(summary.get(k)) for _, k in cols]) for cols in groups.values())
         )
     return "\n".join(lines)

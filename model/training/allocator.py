@@ -7,8 +7,8 @@ In the stage-3 training process the kernel took 27 % of all CPU time; after a re
 these settings, 3-4 %. ``bench/bench_train_step.py`` (40 steps of the default config, each
 order tried) measured 1.68-1.88 s per step against 1.87-2.27 s with the defaults (0.83-0.91x).
 Training processes are long-lived and reach their peak in the first steps, so the memory kept
-costs nothing later. The server does not use this: it trims
-after each job to keep its resident size flat.
+costs nothing later. The server does not use this: it trims after each job to keep its
+resident size flat.
 """
 
 from __future__ import annotations
