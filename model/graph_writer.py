@@ -10,6 +10,7 @@ import torch
 
 from graphwrit3r.model.checkpoint import default_model_dir, load_checkpoint, save_checkpoint
 from graphwrit3r.model.decoding import DecodeEvent, DecodeRequest, DecodeResult, GrammarTokenizer, decode
+from graphwrit3r.model.duplicates import DuplicateMerger, merge_duplicates
 from graphwrit3r.model.grammar import BinVocabulary
 from graphwrit3r.model.inputs import PreparedScene, prepare_scene
 from graphwrit3r.model.io.types import GaussianSplat, PointCloud
@@ -21,6 +22,7 @@ from graphwrit3r.schemas import (
     BinnedObject,
     GenerateOptions,
     ModelInfo,
+    Relationship,
     ScanInput,
     SceneGraph,
     SceneObject,
@@ -127,13 +129,16 @@ class GraphWriter:
         for i in range(len(requests)):
             yield DecodeEvent("stage", {"stage": "decode"}, i)
         results: dict[int, DecodeResult] = {}
+        mergers = [DuplicateMerger(_merge_iou(o)) for o in options]
         for item in decode(
             self.model.llm, self.grammar_tokenizer, decode_requests, pad_token_id=self.config.pad_token_id, should_stop=should_stop
         ):
             if isinstance(item, tuple):
                 results[item[0]] = item[1]
                 continue
-            yield self._to_public_event(item, prepared[item.scene], options[item.scene])
+            public = self._to_public_event(item, prepared[item.scene], options[item.scene], mergers[item.scene])
+            if public is not None:
+                yield public
         t_dec = time.perf_counter()
         timings = {
             "voxelize": (t_vox - started) * 1000,
@@ -145,16 +150,24 @@ class GraphWriter:
             data = {"graph": graph.model_dump(mode="json"), "tokens": results[i].tokens, "text": results[i].text}
             yield DecodeEvent("graph", data, i)
 
-    def _to_public_event(self, event: DecodeEvent, scene: PreparedScene, options: GenerateOptions) -> DecodeEvent:
+    def _to_public_event(
+        self, event: DecodeEvent, scene: PreparedScene, options: GenerateOptions, merger: DuplicateMerger
+    ) -> DecodeEvent | None:
+        """The event in the input frame with public ids; None for an object or edge that merging removed."""
         if event.type == "object":
             obj = binned_object_to_scene(BinnedObject(**event.data["object"]), scene.bin_origin, self.config.bins, event.data["confidence"])
+            if not merger.add(obj):
+                return None
             return DecodeEvent("object", {"object": obj.model_dump(mode="json")}, event.scene)
         if event.type == "relationship":
             data = dict(event.data["relationship"])
             if options.objects is not None:
                 data["subject"] = options.objects[data["subject"]].id
                 data["object"] = options.objects[data["object"]].id
-            return DecodeEvent("relationship", {"relationship": data | {"confidence": event.data["confidence"]}}, event.scene)
+            rel = merger.relationship(Relationship(**data, confidence=event.data["confidence"]))
+            if rel is None:
+                return None
+            return DecodeEvent("relationship", {"relationship": rel.model_dump(mode="json")}, event.scene)
         return event
 
     def _graph(self, result: DecodeResult, scene: PreparedScene, options: GenerateOptions, request: dict, timings: dict) -> SceneGraph:
@@ -168,15 +181,12 @@ class GraphWriter:
                 for o, c in zip(result.objects, result.object_confidence, strict=True)
             ]
             id_map = {o.id: o.id for o in objects}
-        relationships = []
-        seen = set()
-        for rel, conf in zip(result.relationships, result.relationship_confidence, strict=True):
-            key = (rel.subject, rel.predicate, rel.object)
-            if key in seen:
-                continue  # the grammar allows repeats; a graph holds each edge once
-            seen.add(key)
-            public = binned_relationship_to_scene(rel, conf)
-            relationships.append(public.model_copy(update={"subject": id_map[rel.subject], "object": id_map[rel.object]}))
+        relationships = [
+            binned_relationship_to_scene(rel, conf).model_copy(update={"subject": id_map[rel.subject], "object": id_map[rel.object]})
+            for rel, conf in zip(result.relationships, result.relationship_confidence, strict=True)
+        ]
+        # The grammar allows repeated edges and the decoder repeats objects; a graph holds each once.
+        objects, relationships = merge_duplicates(objects, relationships, _merge_iou(options))
         inputs = request.get("inputs") or scan_inputs(request.get("point_cloud"), request.get("gaussians"))
         return SceneGraph(
             model=self.info,
@@ -212,3 +222,8 @@ class GraphWriter:
             if event.type == "graph":
                 graphs[event.scene] = SceneGraph.model_validate(event.data["graph"])
         return graphs
+
+
+def _merge_iou(options: GenerateOptions) -> float | None:
+    """Given objects (relation-only mode) are the user's and are never merged; repeated edges still are."""
+    return None if options.objects is not None else options.merge_iou

@@ -36,6 +36,16 @@ class GenerateOptions(BaseModel):
     objects: list[GivenObject] | None = Field(
         default=None, description="Relation-only mode: decode only relationships among these objects."
     )
+    merge_iou: float | None = Field(
+        default=0.25,
+        ge=0.0,
+        le=1.0,
+        description=(
+            "An object whose label matches an earlier decoded object and whose 3D IoU with it is above this"
+            " is merged into it (its relationships move to the earlier object). null keeps every decoded object."
+            " Not applied to the given objects of relation-only mode."
+        ),
+    )
     temperature: float = Field(default=0.0, ge=0.0, le=5.0, description="0 means greedy.")
     top_p: float = Field(default=1.0, gt=0.0, le=1.0)
     seed: int | None = Field(default=None, ge=0, le=2**63 - 1)

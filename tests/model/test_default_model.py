@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from graphwrit3r.model import GraphWriter
 from graphwrit3r.model.checkpoint import default_model_dir
+from graphwrit3r.model.evaluation.boxes import Box, iou_matrix
 from graphwrit3r.model.synth import SynthConfig, generate_scene, scene_seed
+from graphwrit3r.schemas import GenerateOptions, SceneGraph
 
 MAX_BUNDLE_BYTES = 40 * 1024 * 1024
 
@@ -40,3 +44,24 @@ def test_bundled_model_reads_the_scan(tmp_path):
     metrics = trainer.evaluate()
     assert metrics["val_loss_swapped"] > 1.05 * metrics["val_loss"]
     assert metrics["val_token_spread"] > 0.1
+
+
+def test_bundled_model_repeats_are_merged_alike_in_stream_and_graph():
+    """merge_iou=0 merges every same-label overlap, which a trained model's output always has (walls meet at corners)."""
+    writer = GraphWriter.from_pretrained(device="cpu")
+    cloud = generate_scene(scene_seed("test", 1), SynthConfig(make_gaussians=False)).point_cloud
+    limits = {"max_objects": 40, "max_new_tokens": 1500}
+    raw = writer.generate(point_cloud=cloud, options=GenerateOptions(merge_iou=None, **limits))
+    events = list(writer.stream(point_cloud=cloud, options=GenerateOptions(merge_iou=0.0, **limits)))
+    graph = SceneGraph.model_validate(events[-1].data["graph"])
+    assert [e.data["object"] for e in events if e.type == "object"] == [o.model_dump(mode="json") for o in graph.objects]
+    assert [e.data["relationship"] for e in events if e.type == "relationship"] == [
+        r.model_dump(mode="json") for r in graph.relationships
+    ]
+    assert len(graph.objects) < len(raw.objects)
+    raw_objects = {o.id: o for o in raw.objects}
+    assert all(raw_objects[o.id] == o for o in graph.objects), "kept objects are decoded ones, unchanged"
+    for label in {o.label for o in graph.objects}:
+        boxes = [Box.from_object(o) for o in graph.objects if o.label == label]
+        assert (iou_matrix(boxes, boxes) - np.eye(len(boxes)) <= 1e-9).all(), f"two kept {label} objects overlap"
+    assert len(graph.relationships) <= len(raw.relationships)

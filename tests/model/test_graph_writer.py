@@ -26,6 +26,7 @@ def test_fifty_random_scenes_always_give_valid_graphs(tiny_writer):
             max_objects=[0, 1, 3, 8, 20][seed % 5],
             max_relationships=[0, 2, 10][seed % 3],
             max_new_tokens=[16, 40, 120, 300][seed % 4],
+            merge_iou=[None, 0.25][seed % 2],
         )
         _, data = _final(tiny_writer, point_cloud=random_room(seed, n=300), options=options)
         text = data["text"]
@@ -34,7 +35,10 @@ def test_fifty_random_scenes_always_give_valid_graphs(tiny_writer):
             assert set(parsed) == {"objects", "relationships"}
         graph = SceneGraph.model_validate(data["graph"])
         ids = {o.id for o in graph.objects}
-        assert ids == set(range(len(graph.objects)))
+        if options.merge_iou is None:
+            assert ids == set(range(len(graph.objects)))
+        else:  # merged repeats leave gaps; the rest keep their decode order
+            assert [o.id for o in graph.objects] == sorted(ids)
         assert len(graph.objects) <= options.max_objects
         assert len(graph.relationships) <= options.max_relationships
         assert data["tokens"] <= options.max_new_tokens
