@@ -450,13 +450,15 @@ class JobService:
         self.metrics.scene_objects.observe(len(graph.objects))
         self.metrics.scene_relationships.observe(len(graph.relationships))
         job.graph_id = graph.id
-        self.events.publish(job.id, JobEventType.GRAPH, {"graph": graph.model_dump(mode="json")})
-        self._finish(job, JobStatus.SUCCEEDED, None)
+        self._finish(job, JobStatus.SUCCEEDED, None, graph=graph)
 
-    def _finish(self, job: JobRecord, status: JobStatus, error: ErrorInfo | None) -> None:
+    def _finish(self, job: JobRecord, status: JobStatus, error: ErrorInfo | None, graph: SceneGraph | None = None) -> None:
+        """Store the final status, then send the last event: a client that has the graph (or the error) sees the job done."""
         job.status, job.error, job.finished_at = status, error, utc_now()
         job.stage = None if status is not JobStatus.SUCCEEDED else "done"
         self.storage.put_job(job)
+        if graph is not None:
+            self.events.publish(job.id, JobEventType.GRAPH, {"graph": graph.model_dump(mode="json")})
         if error is not None:
             self.events.publish(job.id, JobEventType.ERROR, {"status": status.value,
                                                              "error": error.model_dump(mode="json")})

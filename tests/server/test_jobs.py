@@ -134,3 +134,39 @@ def test_real_model_batches_queued_jobs(service, scans, tmp_path, checkpoint):
     assert calls == [3]
     graphs = [service.storage.get_graph(j.graph_id) for j in jobs]
     assert [g.inputs[0].format for g in graphs] == ["ply_point_cloud", "spz", "ply_3dgs"]
+
+
+class StatusAtLastEvent(EventLog):
+    """Records the stored job status at the moment each graph or error event goes out."""
+
+    def __init__(self, loop, storage) -> None:
+        super().__init__(loop, 100)
+        self.storage = storage
+        self.seen: list[tuple[str, str]] = []
+
+    def publish(self, job_id, event_type, data):
+        if event_type.value in ("graph", "error"):
+            self.seen.append((event_type.value, self.storage.get_job(job_id).status.value))
+        super().publish(job_id, event_type, data)
+
+
+def test_the_job_is_stored_as_finished_before_its_last_event(api, scans, tmp_path):
+    """A client that has the graph (or the error) and then asks for the job must not see it running."""
+    loop = asyncio.new_event_loop()
+    storage = SQLiteStorage(tmp_path / "db.sqlite3")
+    events = StatusAtLastEvent(loop, storage)
+    jobs = JobService(ServerSettings(data_dir=tmp_path), storage, events, ServerMetrics(), read_scan)
+    try:
+        jobs.submit("ok", _upload(tmp_path, scans, "ok"), GenerateOptions(), None)
+        jobs.start(api.ControlledModel())
+        assert _wait(jobs, "ok").status is JobStatus.SUCCEEDED
+        broken = _upload(tmp_path, scans, "bad")
+        with open(broken[0].path, "r+b") as f:
+            f.truncate(200)
+        jobs.submit("bad", broken, GenerateOptions(), None)
+        assert _wait(jobs, "bad").status is JobStatus.FAILED
+        assert events.seen == [("graph", "succeeded"), ("error", "failed")]
+    finally:
+        jobs.shutdown(1.0)
+        storage.close()
+        loop.close()
