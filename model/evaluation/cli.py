@@ -49,6 +49,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-objects", type=int, default=None, help="decode at most N objects per scene")
     parser.add_argument("--max-relationships", type=int, default=None, help="decode at most N relationships")
     parser.add_argument("--max-new-tokens", type=int, default=None, help="decode at most N tokens per scene")
+    parser.add_argument(
+        "--merge-iou",
+        default=None,
+        help="merge same-label repeats above this 3D IoU ('none': keep every object; default: the model's 0.25);"
+        " with --predictions it is applied to the stored graphs",
+    )
     parser.add_argument("--device", default=None, help="torch device for the model (default: auto)")
     parser.add_argument(
         "--per-class", action="store_true", help="also print per-class recall, precision and centre distance"
@@ -79,6 +85,8 @@ def _base_options(args: argparse.Namespace) -> GenerateOptions | None:
         "max_new_tokens": args.max_new_tokens,
     }
     limits = {k: v for k, v in limits.items() if v is not None}
+    if args.merge_iou is not None:
+        limits["merge_iou"] = None if args.merge_iou.strip().lower() == "none" else args.merge_iou
     return GenerateOptions(**limits) if limits else None
 
 
@@ -89,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         base_options = _base_options(args)
     except ValidationError as exc:
-        print(f"graphwrit3r eval: bad decoding limit: {exc.errors()[0]['msg']}", file=sys.stderr)
+        print(f"graphwrit3r eval: bad decoding option: {exc.errors()[0]['msg']}", file=sys.stderr)
         return 2
     config = ScoreConfig(include_none=args.include_none, multi_predicate=MultiPredicate(args.multi_predicate))
     try:

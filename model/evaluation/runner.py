@@ -18,6 +18,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from graphwrit3r.model.duplicates import merge_duplicates
 from graphwrit3r.schemas.graph import SceneGraph
 from graphwrit3r.schemas.options import GenerateOptions, GivenObject
 
@@ -80,7 +81,9 @@ class StoredPredictions:
     """Predictions already on disk: ``DIR/<modality>/NAME.json`` or else ``DIR/NAME.json``.
 
     ``NAME.pred.json`` (what an ``eval --out DIR`` run writes) is read too, so an earlier run's
-    predictions can be scored again under another protocol without decoding again.
+    predictions can be scored again under another protocol without decoding again. Options that
+    set ``merge_iou`` explicitly merge repeated objects in the stored graphs (in their stored
+    order, as the model would have), to score a merge threshold without decoding again.
     """
 
     def __init__(self, directory: Path) -> None:
@@ -93,8 +96,15 @@ class StoredPredictions:
             for suffix in (".json", ".pred.json"):
                 path = directory / f"{scene.name}{suffix}"
                 if path.is_file():
-                    return load_graph_json(path)
+                    return _merged(load_graph_json(path), options)
         raise SceneSkipped("missing_prediction")
+
+
+def _merged(graph: SceneGraph, options: GenerateOptions | None) -> SceneGraph:
+    if options is None or "merge_iou" not in options.model_fields_set:
+        return graph
+    objects, relationships = merge_duplicates(list(graph.objects), list(graph.relationships), options.merge_iou)
+    return graph.model_copy(update={"objects": objects, "relationships": relationships})
 
 
 @dataclass

@@ -53,6 +53,29 @@ def test_eval_cli_scores_stored_predictions_and_writes_json(tmp_path, build, cap
     assert json.loads((again / "summary.json").read_text())["modalities"] == summary["modalities"]
 
 
+def test_merge_iou_merges_repeats_in_stored_predictions(tmp_path, build, capsys):
+    data, gt = dataset(tmp_path, build)
+    preds = tmp_path / "preds"
+    preds.mkdir()
+    first = gt.objects[0]
+    repeat = first.model_copy(update={"id": 99, "center": (first.center[0] + 0.05, *first.center[1:])})
+    doubled = gt.model_copy(update={"objects": [*gt.objects, repeat]})
+    for name in ("room_a", "room_b"):
+        (preds / f"{name}.json").write_text(doubled.model_dump_json())
+
+    def pred_counts(*flags: str) -> list[int]:
+        out = tmp_path / ("out" + "".join(flags).replace(".", "_"))
+        assert main(["eval", "--data", str(data), "--predictions", str(preds), "--out", str(out), "--no-progress", *flags]) == 0
+        return [json.loads((out / "pcd" / f"{n}.scores.json").read_text())["num_pred_objects"] for n in ("room_a", "room_b")]
+
+    n = len(gt.objects)
+    assert pred_counts() == [n + 1, n + 1]  # stored graphs are scored as they are
+    assert pred_counts("--merge-iou", "0.25") == [n, n]
+    assert pred_counts("--merge-iou", "none") == [n + 1, n + 1]
+    assert main(["eval", "--data", str(data), "--predictions", str(preds), "--merge-iou", "lots"]) == 2
+    assert "bad decoding option" in capsys.readouterr().err
+
+
 def test_eval_cli_reports_bad_dataset_with_a_code(tmp_path, capsys):
     assert main(["eval", "--data", str(tmp_path / "nope"), "--predictions", str(tmp_path)]) == 2
     assert json.loads(capsys.readouterr().err)["error"]["code"] == "dataset_not_found"
