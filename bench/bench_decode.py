@@ -6,7 +6,9 @@ Without ``--model`` it uses the bundled default checkpoint, or a tiny random one
 * grammar overhead: the same token sequence is replayed through the LLM with the same forward
   widths (teacher-forced, no grammar, no sampling); (constrained − replay) / replay is the cost of
   llguidance masks, sampling and parsing (target ≤ 5 %).
-* batching: scenes/s at batch 1, 4 and 8 (``generate_batch``) against batch 1.
+* batching: scenes/s for the same 4 and 8 scenes decoded as one batch (``generate_batch``) against
+  one by one. (Comparing against batch 1 on the first scene alone said more about that scene's
+  length than about batching: a batch runs until its longest graph is done.)
 * Qwen2.5-0.5B shape (random weights, bf16 on CPU): our grammar loop vs plain ``model.generate``
   (greedy, same prompt embeddings, no grammar), ms per emitted token.
 Prints a table and writes ``bench/results/bench_decode.json``.
@@ -151,11 +153,14 @@ def main() -> None:
     stages = [writer.generate(point_cloud=s.point_cloud, options=options).timings_ms for s in scenes[: args.scenes]]
     stage_ms = {k: float(np.mean([t[k] for t in stages])) for k in stages[0]}
     batching = {}
-    for b in (1, 4, 8):
-        batch = [{"point_cloud": s.point_cloud, "options": options} for s in scenes[:b]]
+    for b in (4, 8):
         t0 = time.perf_counter()
-        writer.generate_batch(batch)
-        batching[b] = b / (time.perf_counter() - t0)
+        for s in scenes[:b]:
+            writer.generate(point_cloud=s.point_cloud, options=options)
+        one_by_one = b / (time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        writer.generate_batch([{"point_cloud": s.point_cloud, "options": options} for s in scenes[:b]])
+        batching[b] = {"one_by_one": one_by_one, "batched": b / (time.perf_counter() - t0)}
     report = {
         "model": writer.info.model_dump(),
         "tokens_per_scene": float(tokens.mean()),
@@ -181,7 +186,8 @@ def main() -> None:
     for k, v in stage_ms.items():
         print(f"{'stage ' + k + ' ms':<44}{v:>12.1f}")
     for b, v in batching.items():
-        print(f"{f'scenes/s at batch {b}':<44}{v:>12.3f}{v / batching[1]:>10.2f}")
+        print(f"{f'scenes/s, {b} scenes one by one':<44}{v['one_by_one']:>12.3f}{1.0:>10.2f}")
+        print(f"{f'scenes/s, {b} scenes as one batch':<44}{v['batched']:>12.3f}{v['batched'] / v['one_by_one']:>10.2f}")
     if "qwen2.5_0.5b_bf16" in report:
         q = report["qwen2.5_0.5b_bf16"]
         print(f"{'Qwen2.5-0.5B bf16: model.generate ms/token':<44}{q['generate_ms_per_token']:>12.1f}{1.0:>10.2f}")
