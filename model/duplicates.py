@@ -1,7 +1,7 @@
 """Merging repeated detections: a decoder that writes the same object twice gets one object.
 
 Why: a small decoder falls back on its prior where it cannot read the scan, and then writes
-one desk or chair several times in nearly the same place (the bundled model wrote "desk" 53
+one desk or chair several times in nearly the same place (the stage-3 bundled model wrote "desk" 53
 times for 9 real desks on the test split). A repeat has the label of an earlier object and
 overlaps it; real scenes almost never hold two same-label objects that overlap much (on the
 synthetic test split the largest such IoU is 0.03). Merging is greedy in decode order, so the
