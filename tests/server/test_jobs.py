@@ -125,6 +125,7 @@ def test_real_model_batches_queued_jobs(service, scans, tmp_path, checkpoint):
 
     model.generate_batch = counting_batch
     service.settings.max_queue = 8
+    service.settings.max_batch = 4  # the default on CPU is 1
     options = GenerateOptions(max_objects=2, max_relationships=2, max_new_tokens=96, seed=0)
     for job_id, name in (("a", "ply_binary"), ("b", "spz"), ("c", "ply_3dgs")):
         service.submit(job_id, _upload(tmp_path, scans, job_id, name), options, None)
@@ -170,3 +171,20 @@ def test_the_job_is_stored_as_finished_before_its_last_event(api, scans, tmp_pat
         jobs.shutdown(1.0)
         storage.close()
         loop.close()
+
+
+def test_batch_limit_defaults_to_one_on_cpu_and_obeys_the_setting():
+    from types import SimpleNamespace
+
+    import torch
+
+    from graphwrit3r.server.model_protocol import GPU_BATCH, batch_limit
+
+    def on(device: str) -> SimpleNamespace:  # a GraphWriter's shape: .model.device
+        return SimpleNamespace(model=SimpleNamespace(device=torch.device(device)))
+
+    assert batch_limit(on("cpu"), None) == 1
+    assert batch_limit(on("cuda"), None) == GPU_BATCH
+    assert batch_limit(on("meta"), None) == GPU_BATCH
+    assert batch_limit(object(), None) == 1  # a model that does not say where it runs
+    assert batch_limit(on("cpu"), 6) == 6
