@@ -150,17 +150,19 @@ def main() -> None:
     constrained = sum(r["constrained_s"] for r in runs)
     replayed = sum(r["replay_s"] for r in runs) - sum(r["prefill_ms"] for r in runs) / 1000
     overhead = (constrained - replayed) / replayed
-    stages = [writer.generate(point_cloud=s.point_cloud, options=options).timings_ms for s in scenes[: args.scenes]]
+    in_turn = []  # (wall seconds, stage timings) of each scene decoded on its own: the stages and the batching baseline
+    for s in scenes:
+        t0 = time.perf_counter()
+        graph = writer.generate(point_cloud=s.point_cloud, options=options)
+        in_turn.append((time.perf_counter() - t0, graph.timings_ms))
+    stages = [timings for _, timings in in_turn[: args.scenes]]
     stage_ms = {k: float(np.mean([t[k] for t in stages])) for k in stages[0]}
     batching = {}
     for b in (4, 8):
         t0 = time.perf_counter()
-        for s in scenes[:b]:
-            writer.generate(point_cloud=s.point_cloud, options=options)
-        one_by_one = b / (time.perf_counter() - t0)
-        t0 = time.perf_counter()
         writer.generate_batch([{"point_cloud": s.point_cloud, "options": options} for s in scenes[:b]])
-        batching[b] = {"one_by_one": one_by_one, "batched": b / (time.perf_counter() - t0)}
+        batched = b / (time.perf_counter() - t0)
+        batching[b] = {"one_by_one": b / sum(wall for wall, _ in in_turn[:b]), "batched": batched}
     report = {
         "model": writer.info.model_dump(),
         "tokens_per_scene": float(tokens.mean()),

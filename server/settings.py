@@ -47,7 +47,7 @@ class ServerSettings(BaseSettings):
     max_batch: int | None = Field(
         default=None, ge=1, le=64,
         description="Queued jobs batched through one decode. None: 1 when the model runs on CPU (there a batch of"
-        " the bundled model decodes at 0.72-0.75x the rate of its scenes in turn, bench/bench_decode.py), else 4.",
+        " the bundled model decodes at 0.64-0.75x the rate of its scenes in turn, bench/bench_decode.py), else 4.",
     )
     wait_timeout_s: float = Field(default=60.0, gt=0, description="?wait=true gives up (504) after this.")
     inference_timeout_s: float = Field(default=600.0, gt=0, description="A job is failed after this.")
