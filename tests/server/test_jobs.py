@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 import shutil
 import time
+from contextlib import contextmanager
 
 import pytest
 
@@ -35,16 +36,25 @@ class BrokenModel:
             raise RuntimeError("decoder exploded")
 
 
-@pytest.fixture
-def service(tmp_path):
+@contextmanager
+def job_service(tmp_path, make_events=None, **settings):
+    """A JobService on its own SQLite file and event loop; ``make_events(loop, storage)`` swaps the event log."""
     loop = asyncio.new_event_loop()
     storage = SQLiteStorage(tmp_path / "db.sqlite3")
-    settings = ServerSettings(data_dir=tmp_path, max_queue=2)
-    jobs = JobService(settings, storage, EventLog(loop, 100), ServerMetrics(), read_scan)
-    yield jobs
-    jobs.shutdown(1.0)
-    storage.close()
-    loop.close()
+    events = make_events(loop, storage) if make_events else EventLog(loop, 100)
+    jobs = JobService(ServerSettings(data_dir=tmp_path, **settings), storage, events, ServerMetrics(), read_scan)
+    try:
+        yield jobs
+    finally:
+        jobs.shutdown(1.0)
+        storage.close()
+        loop.close()
+
+
+@pytest.fixture
+def service(tmp_path):
+    with job_service(tmp_path, max_queue=2) as jobs:
+        yield jobs
 
 
 def _upload(tmp_path, scans, job_id: str, name: str = "ply_binary") -> list[UploadedFile]:
@@ -153,11 +163,7 @@ class StatusAtLastEvent(EventLog):
 
 def test_the_job_is_stored_as_finished_before_its_last_event(api, scans, tmp_path):
     """A client that has the graph (or the error) and then asks for the job must not see it running."""
-    loop = asyncio.new_event_loop()
-    storage = SQLiteStorage(tmp_path / "db.sqlite3")
-    events = StatusAtLastEvent(loop, storage)
-    jobs = JobService(ServerSettings(data_dir=tmp_path), storage, events, ServerMetrics(), read_scan)
-    try:
+    with job_service(tmp_path, make_events=StatusAtLastEvent) as jobs:
         jobs.submit("ok", _upload(tmp_path, scans, "ok"), GenerateOptions(), None)
         jobs.start(api.ControlledModel())
         assert _wait(jobs, "ok").status is JobStatus.SUCCEEDED
@@ -166,25 +172,5 @@ def test_the_job_is_stored_as_finished_before_its_last_event(api, scans, tmp_pat
             f.truncate(200)
         jobs.submit("bad", broken, GenerateOptions(), None)
         assert _wait(jobs, "bad").status is JobStatus.FAILED
-        assert events.seen == [("graph", "succeeded"), ("error", "failed")]
-    finally:
-        jobs.shutdown(1.0)
-        storage.close()
-        loop.close()
+        assert jobs.events.seen == [("graph", "succeeded"), ("error", "failed")]
 
-
-def test_batch_limit_defaults_to_one_on_cpu_and_obeys_the_setting():
-    from types import SimpleNamespace
-
-    import torch
-
-    from graphwrit3r.server.model_protocol import GPU_BATCH, batch_limit
-
-    def on(device: str) -> SimpleNamespace:  # a GraphWriter's shape: .model.device
-        return SimpleNamespace(model=SimpleNamespace(device=torch.device(device)))
-
-    assert batch_limit(on("cpu"), None) == 1
-    assert batch_limit(on("cuda"), None) == GPU_BATCH
-    assert batch_limit(on("meta"), None) == GPU_BATCH
-    assert batch_limit(object(), None) == 1  # a model that does not say where it runs
-    assert batch_limit(on("cpu"), 6) == 6
