@@ -10,7 +10,7 @@ Without ``--model`` it uses the bundled default checkpoint, or a tiny random one
   one by one. (Comparing against batch 1 on the first scene alone said more about that scene's
   length than about batching: a batch runs until its longest graph is done.)
 * Qwen2.5-0.5B shape (random weights, bf16 on CPU): our grammar loop vs plain ``model.generate``
-  (greedy, same prompt embeddings, no grammar), ms per emitted token.
+  (greedy, same prompt embeddings, no grammar, as many new tokens as ours emitted), ms per emitted token.
 Prints a table and writes ``bench/results/bench_decode.json``.
 """
 
@@ -111,6 +111,7 @@ def constrained_run(writer: GraphWriter, scene, options: GenerateOptions) -> dic
 def qwen_comparison(tokens: int, prompt_len: int) -> dict:
     from graphwrit3r.model.factory import new_model
 
+    torch.manual_seed(0)
     model, tokenizer = new_model("qwen2.5-0.5b")
     model = model.to(torch.bfloat16).eval()
     writer = GraphWriter(model, tokenizer)
@@ -124,7 +125,10 @@ def qwen_comparison(tokens: int, prompt_len: int) -> dict:
     ours = time.perf_counter() - t0
     t0 = time.perf_counter()
     with torch.inference_mode():
-        out = model.llm.generate(inputs_embeds=prompt[None], max_new_tokens=tokens, min_new_tokens=tokens, do_sample=False,
+        # The same number of new tokens as ours emitted, so both timings hold one prefill and equal decode work
+        # (a random model may close its JSON after a few tokens, and then the prefill dominates both).
+        out = model.llm.generate(inputs_embeds=prompt[None], max_new_tokens=result.tokens, min_new_tokens=result.tokens,
+                                 do_sample=False,
                                  attention_mask=torch.ones(1, prompt_len, dtype=torch.long), pad_token_id=0)
     plain = time.perf_counter() - t0
     plain_tokens = out.shape[1]

@@ -26,7 +26,7 @@ from .errors import ApiError
 from .events import EventLog
 from .logs import request_id_var
 from .metrics import ServerMetrics
-from .model_protocol import ScanReader, SceneGraphModel, batch_generate_of, batch_limit
+from .model_protocol import ScanReader, SceneGraphModel, batch_generate_of
 from .settings import ServerSettings
 from .storage.base import JobRecord, Storage, UploadedFile, utc_now
 
@@ -246,9 +246,8 @@ class JobService:
                     return
                 model = self._model
                 assert model is not None
-                max_batch = batch_limit(model, self.settings.max_batch)
-                batch_generate = batch_generate_of(model) if max_batch > 1 else None
-                take = max_batch if batch_generate is not None else 1
+                batch_generate = batch_generate_of(model) if self.settings.max_batch > 1 else None
+                take = self.settings.max_batch if batch_generate is not None else 1
                 ids = [self._queue.popleft() for _ in range(min(take, len(self._queue)))]
                 contexts = {job_id: _Running(deadline=time.monotonic() + self.settings.inference_timeout_s)
                             for job_id in ids}

@@ -45,17 +45,6 @@ def batch_generate_of(model: SceneGraphModel) -> BatchGenerate | None:
     return method if callable(method) else None
 
 
-GPU_BATCH = 4
-
-
-def batch_limit(model: SceneGraphModel, configured: int | None) -> int:
-    """How many queued jobs one decode may take: the setting, or by default 1 on CPU and GPU_BATCH elsewhere."""
-    if configured is not None:
-        return configured
-    device = getattr(getattr(model, "model", None), "device", None)  # GraphWriter.model is the torch module
-    return 1 if device is None or getattr(device, "type", str(device)) == "cpu" else GPU_BATCH
-
-
 def default_scan_reader(max_file_bytes: int, max_points: int) -> ScanReader:
     """The readers' ``read_scan`` bound to the server's limits."""
     from graphwrit3r.model.io import ReadLimits, read_scan

@@ -44,10 +44,10 @@ class ServerSettings(BaseSettings):
     max_import_bytes: int = Field(default=32 * MiB, ge=1)
     max_queue: int = Field(default=16, ge=1, description="Queued jobs beyond which uploads get 503.")
     concurrency: int = Field(default=1, ge=1, le=64, description="Jobs decoded at the same time.")
-    max_batch: int | None = Field(
-        default=None, ge=1, le=64,
-        description="Queued jobs batched through one decode. None: 1 when the model runs on CPU (there a batch of"
-        " the bundled model decodes at 0.64-0.75x the rate of its scenes in turn, bench/bench_decode.py), else 4.",
+    max_batch: int = Field(
+        default=4, ge=1, le=64,
+        description="Queued jobs batched through one decode (on 2 CPU cores 4 scenes of the bundled model decode"
+        " as one batch at 1.47-1.50x the rate of their scenes in turn, bench/bench_decode.py).",
     )
     wait_timeout_s: float = Field(default=60.0, gt=0, description="?wait=true gives up (504) after this.")
     inference_timeout_s: float = Field(default=600.0, gt=0, description="A job is failed after this.")

@@ -135,7 +135,6 @@ def test_real_model_batches_queued_jobs(service, scans, tmp_path, checkpoint):
 
     model.generate_batch = counting_batch
     service.settings.max_queue = 8
-    service.settings.max_batch = 4  # the default on CPU is 1
     options = GenerateOptions(max_objects=2, max_relationships=2, max_new_tokens=96, seed=0)
     for job_id, name in (("a", "ply_binary"), ("b", "spz"), ("c", "ply_3dgs")):
         service.submit(job_id, _upload(tmp_path, scans, job_id, name), options, None)
