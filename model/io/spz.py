@@ -39,6 +39,7 @@ EXTENSION_SLACK = 1 << 20  # bytes allowed beyond the declared attributes (exten
 _OTHERS = np.array([[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]], np.int64)
 
 _bad = ScanErrorCode.SPZ_INVALID
+MAX_FRACTIONAL_BITS = 24
 
 
 def _attribute_sizes(n: int, version: int, sh_degree: int) -> list[int]:
@@ -49,9 +50,12 @@ def _attribute_sizes(n: int, version: int, sh_degree: int) -> list[int]:
     return sizes
 
 
-def _check_header(n: int, version: int, sh_degree: int, limits: ReadLimits) -> None:
+def _check_header(n: int, version: int, sh_degree: int, fractional_bits: int, limits: ReadLimits) -> None:
     if version not in (1, 2, 3, 4):
         raise scan_error(_bad, f"unsupported SPZ version {version}", version=version)
+    if version >= 2 and fractional_bits > MAX_FRACTIONAL_BITS:  # a corrupt byte; 2**200 would overflow to inf
+        raise scan_error(_bad, f"SPZ header declares {fractional_bits} fractional bits; 24-bit fixed-point positions"
+                         f" allow at most {MAX_FRACTIONAL_BITS}", fractional_bits=fractional_bits)
     if sh_degree not in SH_DIM_FOR_DEGREE:
         raise scan_error(_bad, f"unsupported SPZ SH degree {sh_degree}", sh_degree=sh_degree)
     if n > limits.max_elements:
@@ -125,7 +129,7 @@ def _decode_legacy_payload(payload: bytes, limits: ReadLimits) -> GaussianSplat:
         raise scan_error(_bad, "SPZ payload does not start with the NGSP magic")
     if version == 4:
         raise scan_error(_bad, "SPZ v4 must not be wrapped in gzip")
-    _check_header(n, version, sh_degree, limits)
+    _check_header(n, version, sh_degree, frac, limits)
     sizes = _attribute_sizes(n, version, sh_degree)
     need = sum(sizes)
     have = len(payload) - LEGACY_HEADER
@@ -145,7 +149,7 @@ def _decode_v4(data: bytes, limits: ReadLimits) -> GaussianSplat:
     if len(data) < V4_HEADER:
         raise scan_error(_bad, "SPZ v4 file shorter than its 32-byte header", size=len(data))
     magic, version, n, sh_degree, frac, _flags, num_streams, toc = struct.unpack_from("<IIIBBBBI", data)
-    _check_header(n, version, sh_degree, limits)
+    _check_header(n, version, sh_degree, frac, limits)
     sizes = _attribute_sizes(n, 4, sh_degree)
     if num_streams != len(sizes):
         raise scan_error(_bad, f"SPZ v4 declares {num_streams} streams, expected {len(sizes)}",
@@ -255,6 +259,8 @@ def encode_spz_bytes(
     """The bytes of an SPZ file. ``compress=False`` gives the raw (un-gzipped) v1–v3 payload."""
     if version not in (1, 2, 3, 4):
         raise ValueError("SPZ version must be 1, 2, 3 or 4")
+    if not 0 <= fractional_bits <= MAX_FRACTIONAL_BITS:
+        raise ValueError(f"fractional_bits must be 0..{MAX_FRACTIONAL_BITS} (positions are 24-bit fixed point)")
     if sh_degree not in SH_DIM_FOR_DEGREE:
         raise ValueError("sh_degree must be 0..4")
     n = len(splat)

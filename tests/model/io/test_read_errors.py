@@ -86,6 +86,7 @@ CASES: dict[str, tuple[bytes, str]] = {
     "spz_truncated_payload": (gzip.compress(_spz_v2_payload(100) + b"\x00" * 50), "spz_invalid"),
     "spz_corrupt_gzip": (gzip.compress(_spz_v2_payload(2) + b"\x00" * 40)[:-12] + b"\xff" * 12, "spz_invalid"),
     "spz_bad_sh_degree": (_spz_v2_payload(1, sh=7) + b"\x00" * 30, "spz_invalid"),
+    "spz_bad_fractional_bits": (gzip.compress(_spz_v2_payload(1, frac=200) + b"\x00" * 20), "spz_invalid"),
     "spz_zero_splats": (gzip.compress(_spz_v2_payload(0)), "empty_scan"),
     "spz_huge_count": (_spz_v2_payload(2**31), "too_many_elements"),
     "gzip_not_spz": (gzip.compress(b"just some text" * 100), "unknown_format"),

@@ -81,3 +81,15 @@ def test_samples_v2_v3_v4_raw(samples):
     raw = read_gaussians(samples / "st_minimal-raw.spz")
     for attr in ("xyz", "rgb", "opacity", "scale", "quat"):
         np.testing.assert_array_equal(getattr(raw, attr), getattr(v2, attr))
+
+
+@pytest.mark.parametrize("version", [2, 4])
+def test_fractional_bits_beyond_24_are_refused_both_ways(version, make_splat):
+    with pytest.raises(ValueError, match="fractional_bits"):
+        encode_spz_bytes(make_splat(3), version, fractional_bits=25)
+    data = bytearray(encode_spz_bytes(make_splat(3), version, compress=False) if version < 4
+                     else encode_spz_bytes(make_splat(3), version))
+    data[13] = 200  # the fractional-bits byte of both header layouts
+    with pytest.raises(ScanFormatError) as err:
+        decode_spz_bytes(bytes(data))
+    assert err.value.code == "spz_invalid" and "fractional bits" in str(err.value)
