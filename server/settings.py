@@ -47,7 +47,7 @@ class ServerSettings(BaseSettings):
     max_batch: int = Field(
         default=4, ge=1, le=64,
         description="Queued jobs batched through one decode (on 2 CPU cores 4 scenes of the bundled model decode"
-        " as one batch at 1.47-1.50x the rate of their scenes in turn, bench/bench_decode.py).",
+        " as one batch at 1.47-1.66x the rate of their scenes in turn, bench/bench_decode.py).",
     )
     wait_timeout_s: float = Field(default=60.0, gt=0, description="?wait=true gives up (504) after this.")
     inference_timeout_s: float = Field(default=600.0, gt=0, description="A job is failed after this.")

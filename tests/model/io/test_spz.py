@@ -87,8 +87,7 @@ def test_samples_v2_v3_v4_raw(samples):
 def test_fractional_bits_beyond_24_are_refused_both_ways(version, make_splat):
     with pytest.raises(ValueError, match="fractional_bits"):
         encode_spz_bytes(make_splat(3), version, fractional_bits=25)
-    data = bytearray(encode_spz_bytes(make_splat(3), version, compress=False) if version < 4
-                     else encode_spz_bytes(make_splat(3), version))
+    data = bytearray(encode_spz_bytes(make_splat(3), version, compress=False))  # v4 is never gzipped
     data[13] = 200  # the fractional-bits byte of both header layouts
     with pytest.raises(ScanFormatError) as err:
         decode_spz_bytes(bytes(data))
