@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from itertools import pairwise
 from pathlib import Path
 
@@ -19,6 +18,7 @@ def _stages() -> list[TrainConfig]:
     """The default-cpu chain in training order: each stage's init_from is the previous stage's output."""
     configs = [TrainConfig.from_file(path) for path in SHIPPED if path.name.startswith("default-cpu")]
     by_init = {config.init_from: config for config in configs}
+    assert len(by_init) == len(configs), "two stages start from the same checkpoint"
     chain = [by_init.pop(None)]
     while f"{chain[-1].out_dir}/last" in by_init:
         chain.append(by_init.pop(f"{chain[-1].out_dir}/last"))
@@ -29,8 +29,7 @@ def _stages() -> list[TrainConfig]:
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda path: path.name)
 def test_every_shipped_config_loads_and_round_trips(path: Path) -> None:
     config = TrainConfig.from_file(path)
-    assert TrainConfig.from_dict(config.to_dict()) == config
-    assert set(json.loads(path.read_text())) <= set(config.to_dict())
+    assert TrainConfig.from_dict(config.to_dict()) == config  # from_file already refused unknown keys
 
 
 def test_each_stage_starts_at_the_first_room_the_earlier_stages_did_not_see() -> None:
