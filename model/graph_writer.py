@@ -8,6 +8,7 @@ from pathlib import Path
 
 import torch
 
+from graphwrit3r.model.alignment import YawAlignment, scan_alignment
 from graphwrit3r.model.checkpoint import default_model_dir, load_checkpoint, save_checkpoint
 from graphwrit3r.model.decoding import DecodeEvent, DecodeRequest, DecodeResult, GrammarTokenizer, decode
 from graphwrit3r.model.duplicates import DuplicateMerger, merge_duplicates
@@ -92,15 +93,21 @@ class GraphWriter:
 
     # --- inference ---------------------------------------------------------------------------
 
-    def prepare(self, point_cloud: PointCloud | None, gaussians: GaussianSplat | None, seed: int = 0) -> PreparedScene:
-        return prepare_scene(
-            point_cloud,
-            gaussians,
+    def prepare(
+        self, point_cloud: PointCloud | None, gaussians: GaussianSplat | None, seed: int = 0, align_walls: bool = True
+    ) -> PreparedScene:
+        """Voxelize the scans, first turned so their walls run along x and y (``model/alignment.py``)."""
+        alignment = scan_alignment(point_cloud, gaussians, seed=seed) if align_walls else YawAlignment()
+        scene = prepare_scene(
+            None if point_cloud is None else alignment.point_cloud(point_cloud),
+            None if gaussians is None else alignment.gaussians(gaussians),
             cell_size=self.config.cell_size,
             max_voxels=self.config.max_input_voxels,
             seed=seed,
             bin_margin=self.config.bin_origin_margin,
         )
+        scene.alignment = alignment
+        return scene
 
     def stream_batch(
         self, requests: Sequence[dict], should_stop: Callable[[], bool] | None = None
@@ -110,7 +117,10 @@ class GraphWriter:
         options = [GenerateOptions.model_validate(r.get("options") or {}) for r in requests]
         for i in range(len(requests)):
             yield DecodeEvent("stage", {"stage": "voxelize"}, i)
-        prepared = [self.prepare(r.get("point_cloud"), r.get("gaussians"), seed=o.seed or 0) for r, o in zip(requests, options, strict=True)]
+        prepared = [
+            self.prepare(r.get("point_cloud"), r.get("gaussians"), seed=o.seed or 0, align_walls=o.align_walls)
+            for r, o in zip(requests, options, strict=True)
+        ]
         t_vox = time.perf_counter()
         for i in range(len(requests)):
             yield DecodeEvent("stage", {"stage": "encode"}, i)
@@ -122,7 +132,10 @@ class GraphWriter:
             for scene, tokens, opt in zip(prepared, projected, options, strict=True):
                 given = None
                 if opt.objects is not None:
-                    given = [object_to_binned(o, scene.bin_origin, self.config.bins, k) for k, o in enumerate(opt.objects)]
+                    given = [
+                        object_to_binned(scene.alignment.given_to_aligned(o), scene.bin_origin, self.config.bins, k)
+                        for k, o in enumerate(opt.objects)
+                    ]
                 given_all.append(given)
                 decode_requests.append(DecodeRequest(self.prompt.embeds(self.model, tokens, given), opt, given))
         t_enc = time.perf_counter()
@@ -155,7 +168,7 @@ class GraphWriter:
     ) -> DecodeEvent | None:
         """The event in the input frame with public ids; None for an object or edge that merging removed."""
         if event.type == "object":
-            obj = binned_object_to_scene(BinnedObject(**event.data["object"]), scene.bin_origin, self.config.bins, event.data["confidence"])
+            obj = self._scene_object(BinnedObject(**event.data["object"]), scene, event.data["confidence"])
             if not merger.add(obj):
                 return None
             return DecodeEvent("object", {"object": obj.model_dump(mode="json")}, event.scene)
@@ -170,16 +183,16 @@ class GraphWriter:
             return DecodeEvent("relationship", {"relationship": rel.model_dump(mode="json")}, event.scene)
         return event
 
+    def _scene_object(self, obj: BinnedObject, scene: PreparedScene, confidence: float) -> SceneObject:
+        """A decoded box in metres, in the input frame."""
+        return scene.alignment.object_to_input(binned_object_to_scene(obj, scene.bin_origin, self.config.bins, confidence))
+
     def _graph(self, result: DecodeResult, scene: PreparedScene, options: GenerateOptions, request: dict, timings: dict) -> SceneGraph:
-        bins = self.config.bins
         if options.objects is not None:
             objects = [SceneObject(**o.model_dump() | {"yaw": wrap_yaw(o.yaw)}) for o in options.objects]
             id_map = {k: o.id for k, o in enumerate(options.objects)}
         else:
-            objects = [
-                binned_object_to_scene(o, scene.bin_origin, bins, c)
-                for o, c in zip(result.objects, result.object_confidence, strict=True)
-            ]
+            objects = [self._scene_object(o, scene, c) for o, c in zip(result.objects, result.object_confidence, strict=True)]
             id_map = {o.id: o.id for o in objects}
         relationships = [
             binned_relationship_to_scene(rel, conf).model_copy(update={"subject": id_map[rel.subject], "object": id_map[rel.object]})

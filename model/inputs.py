@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from graphwrit3r.model.alignment import YawAlignment
 from graphwrit3r.model.io.types import GaussianSplat, PointCloud
 from graphwrit3r.model.voxelize import GridSpec, Voxels, shared_grid, subsample_voxels, voxelize
 
@@ -24,7 +25,8 @@ class PreparedScene:
     point: EncoderInput | None
     splat: EncoderInput | None
     voxel_counts: dict[str, int]
-    bin_origin: tuple[float, float, float]  # where position bin 0 lies (metres, input frame)
+    bin_origin: tuple[float, float, float]  # where position bin 0 lies (metres, aligned frame)
+    alignment: YawAlignment = field(default_factory=YawAlignment)  # aligned frame -> input frame
 
 
 def canonical_quaternions(quat: np.ndarray) -> np.ndarray:

@@ -46,6 +46,13 @@ class GenerateOptions(BaseModel):
             " Not applied to the given objects of relation-only mode."
         ),
     )
+    align_walls: bool = Field(
+        default=True,
+        description=(
+            "Turn the scan about z so that its walls run along x and y before decoding (the model reads"
+            " axis-aligned rooms best); the graph is in the input frame either way. false decodes the scan as uploaded."
+        ),
+    )
     temperature: float = Field(default=0.0, ge=0.0, le=5.0, description="0 means greedy.")
     top_p: float = Field(default=1.0, gt=0.0, le=1.0)
     seed: int | None = Field(default=None, ge=0, le=2**63 - 1)

@@ -55,6 +55,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="merge same-label repeats above this 3D IoU ('none': keep every object; default: the model's 0.25);"
         " with --predictions it is applied to the stored graphs",
     )
+    parser.add_argument(
+        "--no-align", action="store_true", help="decode scans as stored, without turning their walls onto x and y first"
+    )
     parser.add_argument("--device", default=None, help="torch device for the model (default: auto)")
     parser.add_argument(
         "--per-class", action="store_true", help="also print per-class recall, precision and centre distance"
@@ -85,6 +88,8 @@ def _base_options(args: argparse.Namespace) -> GenerateOptions | None:
         "max_new_tokens": args.max_new_tokens,
     }
     limits = {k: v for k, v in limits.items() if v is not None}
+    if args.no_align:
+        limits["align_walls"] = False
     if args.merge_iou is not None:
         limits["merge_iou"] = None if args.merge_iou.strip().lower() == "none" else args.merge_iou
     return GenerateOptions(**limits) if limits else None

@@ -30,7 +30,7 @@ from .splits import scene_name, scene_seed
 from .surface import part_arrays, sample_surfaces
 from .world import WorldObject, room_frame, to_world, world_edges
 
-GENERATOR_VERSION = "1"
+GENERATOR_VERSION = "2"  # 2: floaters hang near surfaces instead of filling the world-axis box
 _EPOCH = datetime(2026, 1, 1, tzinfo=UTC)  # fixed so graphs are byte-identical per seed
 
 

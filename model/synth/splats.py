@@ -17,6 +17,8 @@ from .config import SynthConfig
 from .pointcloud import bernoulli_cap
 from .surface import SurfaceSamples
 
+FLOATER_SPREAD_M = 0.2  # standard deviation of a floater's offset from the surface splat it hangs near
+
 
 def spin_about_normal(q: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """``q`` (x) a rotation by ``angle`` about the local z axis (the surface normal)."""
@@ -48,9 +50,12 @@ def make_gaussians(s: SurfaceSamples, per_m2: float, cfg: SynthConfig, rng: np.r
     opacity[blur] *= rng.uniform(0.3, 0.7, nb)
     xyz[blur] += s_normal[blur] * rng.normal(0.0, 0.01, (nb, 1))
     rgb = shaded_colors(s.gather("color"), s_normal, brightness, 0.015, rng)
-    # floaters: random blobs inside the room's bounding box
-    lo, hi = s_xyz.min(axis=0), s_xyz.max(axis=0)
-    f_xyz = rng.uniform(lo, hi, (floaters, 3))
+    # floaters: random blobs near the surfaces they were fitted to, some in front and some behind
+    # (as outliers through windows and reflections are), so they turn with the room. Version 1 filled
+    # the world-axis box around the room: that told a model how the room was turned, misled it once a
+    # turned scan was turned back onto its walls, and let it read the room's extent off the floaters.
+    anchors = s_xyz[rng.integers(0, n, floaters)] if n else np.zeros((0, 3), np.float32)
+    f_xyz = anchors + rng.normal(0.0, FLOATER_SPREAD_M, (floaters, 3))
     f_quat = rng.normal(size=(floaters, 4))
     f_quat /= np.linalg.norm(f_quat, axis=1, keepdims=True)
     f_scale = rng.uniform(0.01, 0.08, (floaters, 3))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from graphwrit3r.model import GraphWriter
@@ -65,3 +67,23 @@ def test_bundled_model_repeats_are_merged_alike_in_stream_and_graph():
         boxes = [Box.from_object(o) for o in graph.objects if o.label == label]
         assert (iou_matrix(boxes, boxes) - np.eye(len(boxes)) <= 1e-9).all(), f"two kept {label} objects overlap"
     assert len(graph.relationships) <= len(raw.relationships)
+
+
+def _quarter_turn_degrees(a: float, b: float) -> float:
+    return abs(math.degrees((a - b + math.pi / 4) % (math.pi / 2) - math.pi / 4))
+
+
+def test_bundled_model_walls_follow_a_turned_room():
+    """Test room 4 is turned by about 40 degrees. Aligned first, the decoded walls run along the room's walls.
+
+    Decoded as uploaded, stage 6 put the walls of such rooms 1-5 degrees off, and a 10 cm wall that
+    is 4 degrees off fails IoU 0.25.
+    """
+    writer = GraphWriter.from_pretrained(device="cpu")
+    scene = generate_scene(scene_seed("test", 4), SynthConfig(make_gaussians=False))
+    room_yaw = next(o.yaw for o in scene.graph.objects if o.label == "wall")
+    assert 30 < _quarter_turn_degrees(room_yaw, 0.0) < 45
+    graph = writer.generate(point_cloud=scene.point_cloud, options={"max_objects": 12, "max_relationships": 0, "max_new_tokens": 600})
+    walls = [o for o in graph.objects if o.label == "wall"]
+    assert len(walls) >= 3
+    assert max(_quarter_turn_degrees(w.yaw, room_yaw) for w in walls) < 0.5

@@ -122,3 +122,30 @@ def test_stream_event_order_and_contents(tiny_writer):
 def test_should_stop_cancels(tiny_writer):
     with pytest.raises(GenerationCancelled):
         tiny_writer.generate(point_cloud=random_room(0, n=200), should_stop=lambda: True)
+
+
+def test_turned_scan_is_decoded_aligned_and_returned_in_its_own_frame(tiny_writer):
+    """With ``align_walls`` the model reads the scan turned onto its walls, and every box is turned back."""
+    from graphwrit3r.model.alignment import scan_alignment
+    from graphwrit3r.model.synth import SynthConfig, generate_scene, scene_seed
+
+    cloud = generate_scene(scene_seed("test", 4), SynthConfig(make_gaussians=False, min_points=3000, max_points=4000)).point_cloud
+    alignment = scan_alignment(cloud, None)
+    assert abs(alignment.angle) > 0.5, "test room 4 is turned by about 40 degrees"
+    limits = {"temperature": 1.0, "seed": 0, "max_objects": 4, "max_relationships": 2, "max_new_tokens": 300, "merge_iou": None}
+    events, data = _final(tiny_writer, point_cloud=cloud, options=GenerateOptions(**limits))
+    graph = SceneGraph.model_validate(data["graph"])
+    assert graph.objects
+    assert [e.data["object"] for e in events if e.type == "object"] == [o.model_dump(mode="json") for o in graph.objects]
+    as_aligned = tiny_writer.generate(point_cloud=alignment.point_cloud(cloud), options=GenerateOptions(align_walls=False, **limits))
+    assert [o.id for o in as_aligned.objects] == [o.id for o in graph.objects]
+    for turned_back, obj in zip((alignment.object_to_input(o) for o in as_aligned.objects), graph.objects, strict=True):
+        assert turned_back.center == pytest.approx(obj.center)
+        assert turned_back.yaw == pytest.approx(obj.yaw)
+        assert turned_back.size == obj.size and turned_back.label == obj.label
+    assert graph.relationships == as_aligned.relationships
+
+    given = [GivenObject(id=7, label="chair", center=(2.0, 1.0, 0.45), size=(0.5, 0.5, 0.9), yaw=0.3),
+             GivenObject(id=8, label="floor", center=(2.0, 2.0, 0.0), size=(4, 4, 0.05))]
+    kept = tiny_writer.generate(point_cloud=cloud, options=GenerateOptions(objects=given, max_relationships=2, max_new_tokens=200))
+    assert [(o.id, o.center, o.yaw) for o in kept.objects] == [(7, (2.0, 1.0, 0.45), 0.3), (8, (2.0, 2.0, 0.0), 0.0)]

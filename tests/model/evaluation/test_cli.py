@@ -132,3 +132,15 @@ def test_eval_cli_reports_a_missing_model_with_a_code(tmp_path, build, capsys):
     data, _ = dataset(tmp_path, build)
     assert main(["eval", "--data", str(data), "--model", str(tmp_path / "no-model"), "--no-progress"]) == 2
     assert json.loads(capsys.readouterr().err)["error"]["code"] == "model_not_found"
+
+
+def test_no_align_decodes_scans_as_stored():
+    import argparse
+
+    from graphwrit3r.model.evaluation.cli import _base_options, add_arguments
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    assert _base_options(parser.parse_args(["--data", "d"])) is None, "no flags: the model's defaults, aligned"
+    options = _base_options(parser.parse_args(["--data", "d", "--no-align", "--max-objects", "5"]))
+    assert options.align_walls is False and options.max_objects == 5
