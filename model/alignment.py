@@ -23,6 +23,8 @@ from graphwrit3r.schemas import GivenObject, SceneObject, wrap_yaw
 QUARTER_TURN = math.pi / 2
 MIN_PEAK_RATIO = 1.5  # the best angle's score over the median score; below it the scan has no clear walls
 MIN_POINTS = 64
+OUTLIER_MARGIN_M = 1.0  # kept beyond the 0.5th/99.5th percentiles of the plan
+MAX_PLAN_EXTENT_M = 500.0  # wider than this (after trimming outliers) is no room; histograms would get huge
 # (half-width of the searched window in degrees, step in degrees, histogram bin in metres), coarse to fine
 SEARCH_STAGES: tuple[tuple[float, float, float], ...] = ((45.0, 0.5, 0.05), (1.0, 0.05, 0.02), (0.1, 0.01, 0.01))
 
@@ -127,6 +129,11 @@ def estimate_wall_yaw(xyz: np.ndarray, *, max_points: int = 40_000, seed: int = 
 
 def _wall_yaw(xy: np.ndarray) -> float:
     if len(xy) < MIN_POINTS:
+        return 0.0
+    # a few far outliers must not stretch the histograms; walls lie at the plan's edges, so keep a margin
+    lo, hi = np.percentile(xy, [0.5, 99.5], axis=0) + np.array([[-OUTLIER_MARGIN_M], [OUTLIER_MARGIN_M]])
+    xy = xy[((xy >= lo) & (xy <= hi)).all(axis=1)]
+    if len(xy) < MIN_POINTS or float((hi - lo).max()) > MAX_PLAN_EXTENT_M:
         return 0.0
     xy = xy - xy.mean(axis=0)
     best = 0.0

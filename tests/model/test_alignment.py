@@ -53,6 +53,14 @@ def test_no_walls_no_turn():
     assert scan_alignment(None, None).is_identity
 
 
+def test_far_outliers_neither_mislead_nor_stall_the_search():
+    room = _turned(_room_outline(np.random.default_rng(6)), math.radians(25.0))
+    outliers = np.array([[1e6, -1e6, 0.0], [-3e5, 2e5, 1.0], [5e4, 5e4, 2.0]], np.float32)
+    estimate = estimate_wall_yaw(np.concatenate([room, outliers]))
+    assert math.degrees(_quarter_turn_error(estimate, math.radians(25.0))) < 0.05
+    assert estimate_wall_yaw(np.random.default_rng(7).uniform(-1e4, 1e4, (5000, 3))) == 0.0, "no room is 20 km wide"
+
+
 def test_wall_direction_of_generated_rooms():
     """Within a tenth of a degree on rooms of the test split; the model's yaw bins are 0.28 degrees wide."""
     found = 0
