@@ -23,6 +23,7 @@ from graphwrit3r.schemas import GivenObject, SceneObject, wrap_yaw
 QUARTER_TURN = math.pi / 2
 MIN_PEAK_RATIO = 1.5  # the best angle's score over the median score; below it the scan has no clear walls
 MIN_POINTS = 64
+MIN_SPLAT_OPACITY = 0.5  # splats fainter than this are left out of the measurement: floaters are mostly faint
 OUTLIER_MARGIN_M = 1.0  # kept beyond the 0.5th/99.5th percentiles of the plan
 MAX_PLAN_EXTENT_M = 500.0  # wider than this (after trimming outliers) is no room; histograms would get huge
 # (half-width of the searched window in degrees, step in degrees, histogram bin in metres), coarse to fine
@@ -77,6 +78,11 @@ class YawAlignment:
         if self.is_identity:
             return splats
         return replace(splats, xyz=self.to_aligned(splats.xyz), quat=turn_quaternions(splats.quat, -self.angle))
+
+
+def wrap_quarter_turn(angle: float) -> float:
+    """``angle`` modulo a quarter turn, in [-pi/4, pi/4): a Manhattan room looks the same every 90 degrees."""
+    return (angle + QUARTER_TURN / 2) % QUARTER_TURN - QUARTER_TURN / 2
 
 
 def turn_about_z(xyz: np.ndarray, angle: float, pivot: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
@@ -144,7 +150,7 @@ def _wall_yaw(xy: np.ndarray) -> float:
         if stage == 0 and scores.max() < MIN_PEAK_RATIO * float(np.median(scores)):
             return 0.0
         best = float(angles[int(np.argmax(scores))])
-    return (best + QUARTER_TURN / 2) % QUARTER_TURN - QUARTER_TURN / 2
+    return wrap_quarter_turn(best)
 
 
 def scan_alignment(point_cloud: PointCloud | None, gaussians: GaussianSplat | None, seed: int = 0) -> YawAlignment:
@@ -155,7 +161,7 @@ def scan_alignment(point_cloud: PointCloud | None, gaussians: GaussianSplat | No
     if point_cloud is not None:
         xyz = point_cloud.xyz
     elif gaussians is not None:
-        xyz = gaussians.xyz[np.asarray(gaussians.opacity) >= 0.5]  # floaters are mostly faint
+        xyz = gaussians.xyz[np.asarray(gaussians.opacity) >= MIN_SPLAT_OPACITY]
     else:
         return YawAlignment()
     xy = plan_sample(xyz, seed=seed)

@@ -7,7 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from graphwrit3r.model.alignment import YawAlignment, estimate_wall_yaw, scan_alignment, turn_quaternions
+from graphwrit3r.model.alignment import (
+    YawAlignment,
+    estimate_wall_yaw,
+    scan_alignment,
+    turn_about_z,
+    turn_quaternions,
+    wrap_quarter_turn,
+)
 from graphwrit3r.model.io.types import GaussianSplat, PointCloud
 from graphwrit3r.model.synth import SynthConfig, generate_scene, scene_seed
 from graphwrit3r.schemas import GivenObject, SceneObject
@@ -27,14 +34,12 @@ def _room_outline(rng: np.random.Generator, width: float = 4.0, depth: float = 3
 
 
 def _turned(xyz: np.ndarray, angle: float) -> np.ndarray:
-    c, s = math.cos(angle), math.sin(angle)
-    out = xyz.copy()
-    out[:, 0], out[:, 1] = c * xyz[:, 0] - s * xyz[:, 1] + 7.0, s * xyz[:, 0] + c * xyz[:, 1] - 3.0
-    return out
+    """The room turned by ``angle`` and moved off the origin."""
+    return turn_about_z(xyz, angle) + np.array([7.0, -3.0, 0.0], np.float32)
 
 
 def _quarter_turn_error(a: float, b: float) -> float:
-    return abs((a - b + math.pi / 4) % (math.pi / 2) - math.pi / 4)
+    return abs(wrap_quarter_turn(a - b))
 
 
 @pytest.mark.parametrize("degrees", [0.0, 3.0, -17.5, 30.0, 44.0, -44.9, 61.0, 135.0])

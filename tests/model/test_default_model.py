@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from graphwrit3r.model import GraphWriter
+from graphwrit3r.model.alignment import wrap_quarter_turn
 from graphwrit3r.model.checkpoint import default_model_dir
 from graphwrit3r.model.evaluation.boxes import Box, iou_matrix
 from graphwrit3r.model.synth import SynthConfig, generate_scene, scene_seed
@@ -70,7 +71,7 @@ def test_bundled_model_repeats_are_merged_alike_in_stream_and_graph():
 
 
 def _quarter_turn_degrees(a: float, b: float) -> float:
-    return abs(math.degrees((a - b + math.pi / 4) % (math.pi / 2) - math.pi / 4))
+    return abs(math.degrees(wrap_quarter_turn(a - b)))
 
 
 def test_bundled_model_walls_follow_a_turned_room():

@@ -6,28 +6,24 @@ import math
 
 import numpy as np
 
+from graphwrit3r.model.alignment import turn_about_z, wrap_quarter_turn
+
 from .conftest import light_scenes
-
-
-def _in_room_frame(xyz: np.ndarray, center, yaw: float) -> np.ndarray:
-    c, s = math.cos(-yaw), math.sin(-yaw)
-    x, y = xyz[:, 0] - center[0], xyz[:, 1] - center[1]
-    return np.stack([c * x - s * y, s * x + c * y], axis=1)
 
 
 def test_floaters_stay_near_the_room_when_it_is_turned():
     """In the room's own frame almost no floater lies beyond its box grown by 50 cm.
 
-    Generator version 1 spread floaters over the world-axis box around the room: a room turned by
-    well away from the axes then had up to 44 % of them outside, which told the model how it was turned.
+    Generator version 1 spread floaters over the world-axis box around the room: a room turned well
+    away from the axes then had up to 44 % of them outside, which told the model how it was turned.
     """
     turned = 0
     for scene in light_scenes():
         floor = next(o for o in scene.graph.objects if o.label == "floor")
-        turn = abs((floor.yaw + math.pi / 4) % (math.pi / 2) - math.pi / 4)
+        turn = abs(wrap_quarter_turn(floor.yaw))
         floaters = scene.gaussians.xyz[scene.splat_object_ids == -1]
         assert len(floaters) > 0
-        local = _in_room_frame(floaters, floor.center, floor.yaw)
+        local = turn_about_z(floaters - np.asarray(floor.center, np.float32), -floor.yaw)[:, :2]
         half = np.asarray(floor.size[:2]) / 2 + 0.5
         outside = (np.abs(local) > half).any(axis=1).mean()
         assert outside < 0.05, (scene.name, math.degrees(turn), outside)
