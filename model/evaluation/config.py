@@ -28,8 +28,8 @@ class ScoreConfig:
     ``include_none``: when False (default, the common "relationships only" variant) only
     ground-truth edges with at least one real predicate are ranked; when True every other
     ordered pair of ground-truth objects is an extra edge whose true predicate is ``none``.
-    ``max_center_distance``: centroid-distance fallback matches (ground truth that no
-    prediction overlaps) farther than this are not made; None means no limit.
+    ``max_center_distance``: centroid-distance fallback matches (ground truth that IoU
+    matching left unmatched) farther than this are not made; None means no limit.
     ``temperature``: softmax temperature turning cosine similarities into class scores.
     ``max_none_edges``: with ``include_none`` a scene of n objects has n(n-1) pairs; a scene
     needing more ``none`` edges than this raises :class:`ScoringError` instead of running for minutes.

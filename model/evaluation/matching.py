@@ -1,11 +1,16 @@
 """One-to-one assignment of predicted objects to ground-truth objects.
 
-Why this cost: box overlap is the natural evidence that a prediction is "that" object, so
-every ground-truth object that some prediction overlaps is matched on 3D IoU. A ground-truth
-object that no prediction overlaps at all (a thin picture predicted a few cm off the wall)
-would otherwise always be lost, so for those rows only the centroid distance is used, and
-such matches always rank after any overlap match. Pairs farther apart than
+Why two stages: box overlap is the natural evidence that a prediction is "that" object, so
+the first stage is Hungarian matching that maximises the summed 3D IoU; a pair that does not
+overlap is never made there. Ground truth still unmatched after it (a thin picture predicted
+a few cm off the wall, or an object whose only overlapping prediction went to a better
+match) is then matched by centroid distance among the predictions still free, so such
+matches never take a prediction from an overlap match. Pairs farther apart than
 ``max_center_distance`` are never matched.
+
+Why not one Hungarian on ``1 - IoU`` with forbidden non-overlapping pairs: that maximises the
+*number* of overlapping pairs first, so it trades a floor matched at IoU 0.8 for two matches
+at IoU 0.001 (floor to sofa, cabinet to floor) whenever that makes one more pair.
 """
 
 from __future__ import annotations
@@ -34,26 +39,29 @@ class Matching:
 
 
 def match_objects(iou: np.ndarray, gt_boxes, pred_boxes, max_center_distance: float | None) -> Matching:
-    """Hungarian matching on ``1 - IoU``; rows with no overlap fall back to centroid distance."""
+    """Hungarian matching on IoU; ground truth left over goes by centroid distance to predictions left over."""
     n_gt, n_pred = iou.shape
     gt_to_pred = np.full(n_gt, -1, dtype=np.int64)
     pred_to_gt = np.full(n_pred, -1, dtype=np.int64)
     if n_gt == 0 or n_pred == 0:
         return Matching(gt_to_pred, pred_to_gt, iou)
-    cost = np.full((n_gt, n_pred), _FORBIDDEN)
-    overlaps = iou > 0
-    cost[overlaps] = 1.0 - iou[overlaps]  # in [0, 1)
-    lonely = ~overlaps.any(axis=1)
-    if lonely.any():
-        dist = center_distances([gt_boxes[i] for i in np.nonzero(lonely)[0]], pred_boxes)
-        allowed = np.ones_like(dist, dtype=bool) if max_center_distance is None else dist <= max_center_distance
-        # 1 + d / (1 + d) is in [1, 2): any overlap match beats any distance match.
-        cost[lonely] = np.where(allowed, 1.0 + dist / (1.0 + dist), _FORBIDDEN)
-    rows, cols = linear_sum_assignment(cost)
+    rows, cols = linear_sum_assignment(-iou)
     for g, p in zip(rows, cols, strict=True):
-        if cost[g, p] < _FORBIDDEN:
+        if iou[g, p] > 0:
             gt_to_pred[g] = p
             pred_to_gt[p] = g
+    free_gt = np.nonzero(gt_to_pred < 0)[0]
+    free_pred = np.nonzero(pred_to_gt < 0)[0]
+    if len(free_gt) == 0 or len(free_pred) == 0:
+        return Matching(gt_to_pred, pred_to_gt, iou)
+    dist = center_distances([gt_boxes[i] for i in free_gt], [pred_boxes[j] for j in free_pred])
+    allowed = np.ones_like(dist, dtype=bool) if max_center_distance is None else dist <= max_center_distance
+    cost = np.where(allowed, dist, _FORBIDDEN)
+    rows, cols = linear_sum_assignment(cost)
+    for r, c in zip(rows, cols, strict=True):
+        if allowed[r, c]:
+            gt_to_pred[free_gt[r]] = free_pred[c]
+            pred_to_gt[free_pred[c]] = free_gt[r]
     return Matching(gt_to_pred, pred_to_gt, iou)
 
 
