@@ -9,6 +9,9 @@ Without ``--model`` it uses the bundled default checkpoint, or a tiny random one
 * batching: scenes/s for the same 4 and 8 scenes decoded as one batch (``generate_batch``) against
   one by one. (Comparing against batch 1 on the first scene alone said more about that scene's
   length than about batching: a batch runs until its longest graph is done.)
+* decoding variants, same scenes one by one: relationships in their own pass over the merged
+  objects (the default) against after the objects in one pass, and the model's trained words
+  against free text; seconds per scene, against the single-pass free-text decode.
 * Qwen2.5-0.5B shape (random weights, bf16 on CPU): our grammar loop vs plain ``model.generate``
   (greedy, same prompt embeddings, no grammar, as many new tokens as ours emitted), ms per emitted token.
 Prints a table and writes ``bench/results/bench_decode.json``.
@@ -136,6 +139,27 @@ def qwen_comparison(tokens: int, prompt_len: int) -> dict:
             "generate_ms_per_token": plain * 1000 / max(plain_tokens, 1), "generate_tokens": plain_tokens}
 
 
+VARIANTS = {
+    "joint pass, free text": {"relation_pass": "joint", "open_vocabulary": True},
+    "joint pass, trained words": {"relation_pass": "joint"},
+    "separate pass, trained words (default)": {},
+}
+
+
+def variant_runs(writer: GraphWriter, scenes, options: GenerateOptions) -> dict:
+    """Seconds, tokens and relationships per scene for each decoding variant (same scenes, this run)."""
+    out = {}
+    for name, update in VARIANTS.items():
+        variant = GenerateOptions.model_validate(options.model_dump() | update)
+        t0 = time.perf_counter()
+        graphs = [writer.generate(point_cloud=s.point_cloud, options=variant) for s in scenes]
+        out[name] = {
+            "s_per_scene": (time.perf_counter() - t0) / len(scenes),
+            "relationships_per_scene": float(np.mean([len(g.relationships) for g in graphs])),
+        }
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--model")
@@ -167,6 +191,7 @@ def main() -> None:
         writer.generate_batch([{"point_cloud": s.point_cloud, "options": options} for s in scenes[:b]])
         batched = b / (time.perf_counter() - t0)
         batching[b] = {"one_by_one": b / sum(wall for wall, _ in in_turn[:b]), "batched": batched}
+    variants = variant_runs(writer, scenes[: args.scenes], options)
     report = {
         "model": writer.info.model_dump(),
         "tokens_per_scene": float(tokens.mean()),
@@ -178,6 +203,7 @@ def main() -> None:
         "grammar_overhead_fraction": overhead,
         "stage_ms": stage_ms,
         "scenes_per_s": batching,
+        "variants": variants,
     }
     if not args.skip_qwen:
         report["qwen2.5_0.5b_bf16"] = qwen_comparison(args.qwen_tokens, prompt_len=256)
@@ -194,6 +220,10 @@ def main() -> None:
     for b, v in batching.items():
         print(f"{f'scenes/s, {b} scenes one by one':<44}{v['one_by_one']:>12.3f}{1.0:>10.2f}")
         print(f"{f'scenes/s, {b} scenes as one batch':<44}{v['batched']:>12.3f}{v['batched'] / v['one_by_one']:>10.2f}")
+    first = next(iter(variants.values()))["s_per_scene"]
+    for name, v in variants.items():
+        print(f"{'s/scene, ' + name:<44}{v['s_per_scene']:>12.3f}{v['s_per_scene'] / first:>10.2f}"
+              f"   ({v['relationships_per_scene']:.1f} relationships)")
     if "qwen2.5_0.5b_bf16" in report:
         q = report["qwen2.5_0.5b_bf16"]
         print(f"{'Qwen2.5-0.5B bf16: model.generate ms/token':<44}{q['generate_ms_per_token']:>12.1f}{1.0:>10.2f}")

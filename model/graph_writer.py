@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Generator, Iterator, Sequence
 from pathlib import Path
 
 import torch
@@ -15,7 +15,12 @@ from graphwrit3r.model.duplicates import DuplicateMerger, merge_duplicates
 from graphwrit3r.model.grammar import BinVocabulary
 from graphwrit3r.model.inputs import PreparedScene, prepare_scene
 from graphwrit3r.model.io.types import GaussianSplat, PointCloud
-from graphwrit3r.model.language import binned_object_to_scene, binned_relationship_to_scene, object_to_binned
+from graphwrit3r.model.language import (
+    RELATIONSHIPS_OPEN,
+    binned_object_to_scene,
+    binned_relationship_to_scene,
+    object_to_binned,
+)
 from graphwrit3r.model.network import GraphWriterModel
 from graphwrit3r.model.prompt import PromptBuilder
 from graphwrit3r.model.tokenizer import bin_token_ids
@@ -23,6 +28,7 @@ from graphwrit3r.schemas import (
     BinnedObject,
     GenerateOptions,
     ModelInfo,
+    RelationPass,
     Relationship,
     ScanInput,
     SceneGraph,
@@ -114,7 +120,7 @@ class GraphWriter:
     ) -> Iterator[DecodeEvent]:
         """Decode several scenes together; yields events tagged with the scene index, ending with "graph" events."""
         started = time.perf_counter()
-        options = [GenerateOptions.model_validate(r.get("options") or {}) for r in requests]
+        options = [self._with_trained_vocabulary(GenerateOptions.model_validate(r.get("options") or {})) for r in requests]
         for i in range(len(requests)):
             yield DecodeEvent("stage", {"stage": "voxelize"}, i)
         prepared = [
@@ -124,11 +130,11 @@ class GraphWriter:
         t_vox = time.perf_counter()
         for i in range(len(requests)):
             yield DecodeEvent("stage", {"stage": "encode"}, i)
+        given_ids: list[list[int] | None] = [None if o.objects is None else [g.id for g in o.objects] for o in options]
         with torch.inference_mode():
             encoded = self.model.encode(prepared)
             projected = [self.model.project(e) for e in encoded]
-            decode_requests = []
-            given_all = []
+            first_pass = []
             for scene, tokens, opt in zip(prepared, projected, options, strict=True):
                 given = None
                 if opt.objects is not None:
@@ -136,35 +142,97 @@ class GraphWriter:
                         object_to_binned(scene.alignment.given_to_aligned(o), scene.bin_origin, self.config.bins, k)
                         for k, o in enumerate(opt.objects)
                     ]
-                given_all.append(given)
-                decode_requests.append(DecodeRequest(self.prompt.embeds(self.model, tokens, given), opt, given))
+                elif _separate_pass(opt):
+                    opt = opt.model_copy(update={"max_relationships": 0})
+                first_pass.append(DecodeRequest(self.prompt.embeds(self.model, tokens, given), opt, given))
         t_enc = time.perf_counter()
         for i in range(len(requests)):
             yield DecodeEvent("stage", {"stage": "decode"}, i)
-        results: dict[int, DecodeResult] = {}
         mergers = [DuplicateMerger(_merge_iou(o)) for o in options]
-        for item in decode(
-            self.model.llm, self.grammar_tokenizer, decode_requests, pad_token_id=self.config.pad_token_id, should_stop=should_stop
-        ):
-            if isinstance(item, tuple):
-                results[item[0]] = item[1]
-                continue
-            public = self._to_public_event(item, prepared[item.scene], options[item.scene], mergers[item.scene])
-            if public is not None:
-                yield public
+        everyone = list(range(len(requests)))
+        results = yield from self._run_decode(first_pass, everyone, prepared, options, mergers, given_ids, should_stop)
         t_dec = time.perf_counter()
         timings = {
             "voxelize": (t_vox - started) * 1000,
             "encode": (t_enc - t_vox) * 1000,
             "decode": (t_dec - t_enc) * 1000,
         }
+        decoded = [self._decoded_objects(results[i], prepared[i], options[i]) for i in everyone]
+        kept = [_kept(pairs, options[i]) for i, pairs in enumerate(decoded)]
+        second = [i for i in everyone if _separate_pass(options[i]) and _can_relate(options[i], results[i], kept[i])]
+        if second:
+            for i in second:
+                yield DecodeEvent("stage", {"stage": "relate"}, i)
+                given_ids[i] = [public.id for _, public in kept[i]]
+            with torch.inference_mode():
+                second_pass = []
+                for i in second:
+                    given = [binned.model_copy(update={"id": k}) for k, (binned, _) in enumerate(kept[i])]
+                    budget = options[i].model_copy(update={"max_new_tokens": options[i].max_new_tokens - results[i].tokens})
+                    second_pass.append(DecodeRequest(self.prompt.embeds(self.model, projected[i], given), budget, given))
+            related = yield from self._run_decode(
+                second_pass, second, prepared, options, mergers, given_ids, should_stop, [results[i].tokens for i in second]
+            )
+            for i in second:
+                results[i] = _joined(results[i], related[i])
+            timings["relate"] = (time.perf_counter() - t_dec) * 1000
         for i, request in enumerate(requests):
-            graph = self._graph(results[i], prepared[i], options[i], request, timings)
+            scene_objects = [public for _, public in decoded[i]]  # _graph merges them as the stream did
+            graph = self._graph(scene_objects, self._relationships(results[i], given_ids[i]), options[i], request, timings)
             data = {"graph": graph.model_dump(mode="json"), "tokens": results[i].tokens, "text": results[i].text}
             yield DecodeEvent("graph", data, i)
 
+    def _with_trained_vocabulary(self, options: GenerateOptions) -> GenerateOptions:
+        """``options`` restricted to the model's trained words unless they name their own or ask for open text.
+
+        Why: every trained word is one token, and free text lets a small model wander from a word
+        into bin numbers and JSON pieces (the stage-8 model did so in 7 % of its predicates from
+        point clouds and 20 % with both scans, e.g. "10}]}").
+        """
+        if options.open_vocabulary:
+            return options
+        update = {}
+        if options.labels is None and self.config.trained_labels:
+            update["labels"] = list(self.config.trained_labels)
+        if options.predicates is None and self.config.trained_predicates:
+            update["predicates"] = list(self.config.trained_predicates)
+        return options.model_copy(update=update) if update else options
+
+    def _run_decode(
+        self,
+        decode_requests: list[DecodeRequest],
+        scenes: list[int],
+        prepared: list[PreparedScene],
+        options: list[GenerateOptions],
+        mergers: list[DuplicateMerger],
+        given_ids: list[list[int] | None],
+        should_stop: Callable[[], bool] | None,
+        tokens_before: list[int] | None = None,
+    ) -> Generator[DecodeEvent, None, dict[int, DecodeResult]]:
+        """One batched decode of ``decode_requests`` (for batch scenes ``scenes``); public events out, results returned."""
+        results: dict[int, DecodeResult] = {}
+        for item in decode(
+            self.model.llm, self.grammar_tokenizer, decode_requests, pad_token_id=self.config.pad_token_id, should_stop=should_stop
+        ):
+            if isinstance(item, tuple):
+                results[scenes[item[0]]] = item[1]
+                continue
+            i = scenes[item.scene]
+            if item.type == "progress" and tokens_before is not None:
+                item.data = item.data | {"tokens": item.data["tokens"] + tokens_before[item.scene]}
+            item.scene = i
+            public = self._to_public_event(item, prepared[i], options[i], mergers[i], given_ids[i])
+            if public is not None:
+                yield public
+        return results
+
     def _to_public_event(
-        self, event: DecodeEvent, scene: PreparedScene, options: GenerateOptions, merger: DuplicateMerger
+        self,
+        event: DecodeEvent,
+        scene: PreparedScene,
+        options: GenerateOptions,
+        merger: DuplicateMerger,
+        given_ids: list[int] | None,
     ) -> DecodeEvent | None:
         """The event in the input frame with public ids; None for an object or edge that merging removed."""
         if event.type == "object":
@@ -174,9 +242,9 @@ class GraphWriter:
             return DecodeEvent("object", {"object": obj.model_dump(mode="json")}, event.scene)
         if event.type == "relationship":
             data = dict(event.data["relationship"])
-            if options.objects is not None:
-                data["subject"] = options.objects[data["subject"]].id
-                data["object"] = options.objects[data["object"]].id
+            if given_ids is not None:
+                data["subject"] = given_ids[data["subject"]]
+                data["object"] = given_ids[data["object"]]
             rel = merger.relationship(Relationship(**data, confidence=event.data["confidence"]))
             if rel is None:
                 return None
@@ -187,17 +255,33 @@ class GraphWriter:
         """A decoded box in metres, in the input frame."""
         return scene.alignment.object_to_input(binned_object_to_scene(obj, scene.bin_origin, self.config.bins, confidence))
 
-    def _graph(self, result: DecodeResult, scene: PreparedScene, options: GenerateOptions, request: dict, timings: dict) -> SceneGraph:
+    def _decoded_objects(
+        self, result: DecodeResult, scene: PreparedScene, options: GenerateOptions
+    ) -> list[tuple[BinnedObject, SceneObject]]:
+        """Each object of the first pass in its decoded form and in the input frame (the given ones as given)."""
         if options.objects is not None:
-            objects = [SceneObject(**o.model_dump() | {"yaw": wrap_yaw(o.yaw)}) for o in options.objects]
-            id_map = {k: o.id for k, o in enumerate(options.objects)}
-        else:
-            objects = [self._scene_object(o, scene, c) for o, c in zip(result.objects, result.object_confidence, strict=True)]
-            id_map = {o.id: o.id for o in objects}
-        relationships = [
-            binned_relationship_to_scene(rel, conf).model_copy(update={"subject": id_map[rel.subject], "object": id_map[rel.object]})
-            for rel, conf in zip(result.relationships, result.relationship_confidence, strict=True)
-        ]
+            return [(b, SceneObject(**o.model_dump() | {"yaw": wrap_yaw(o.yaw)})) for b, o in zip(result.objects, options.objects, strict=True)]
+        return [(o, self._scene_object(o, scene, c)) for o, c in zip(result.objects, result.object_confidence, strict=True)]
+
+    @staticmethod
+    def _relationships(result: DecodeResult, given_ids: list[int] | None) -> list[Relationship]:
+        """Decoded relationships with public object ids (the given objects' ids when the prompt held objects)."""
+        relationships = []
+        for rel, conf in zip(result.relationships, result.relationship_confidence, strict=True):
+            public = binned_relationship_to_scene(rel, conf)
+            if given_ids is not None:
+                public = public.model_copy(update={"subject": given_ids[rel.subject], "object": given_ids[rel.object]})
+            relationships.append(public)
+        return relationships
+
+    def _graph(
+        self,
+        objects: list[SceneObject],
+        relationships: list[Relationship],
+        options: GenerateOptions,
+        request: dict,
+        timings: dict,
+    ) -> SceneGraph:
         # The grammar allows repeated edges and the decoder repeats objects; a graph holds each once.
         objects, relationships = merge_duplicates(objects, relationships, _merge_iou(options))
         inputs = request.get("inputs") or scan_inputs(request.get("point_cloud"), request.get("gaussians"))
@@ -235,6 +319,40 @@ class GraphWriter:
             if event.type == "graph":
                 graphs[event.scene] = SceneGraph.model_validate(event.data["graph"])
         return graphs
+
+
+def _separate_pass(options: GenerateOptions) -> bool:
+    """Whether the relationships get their own pass over the decoded objects (never in relation-only mode)."""
+    return options.objects is None and options.relation_pass is RelationPass.SEPARATE
+
+
+def _kept(decoded: list[tuple[BinnedObject, SceneObject]], options: GenerateOptions) -> list[tuple[BinnedObject, SceneObject]]:
+    """The decoded objects that merging keeps, in decode order (what the graph and the stream hold)."""
+    merger = DuplicateMerger(_merge_iou(options))
+    return [(binned, public) for binned, public in decoded if merger.add(public)]
+
+
+def _can_relate(options: GenerateOptions, result: DecodeResult, objects: list) -> bool:
+    """A relationships pass needs two objects, room for a relationship and tokens left."""
+    return len(objects) >= 2 and options.max_relationships > 0 and options.max_new_tokens > result.tokens
+
+
+def _joined(objects: DecodeResult, relationships: DecodeResult) -> DecodeResult:
+    """One result from the objects pass and the relationships pass.
+
+    Tokens add up; the text is two JSON lines: the objects document, then ``{"relationships":[...]}``
+    whose ids are positions in the kept-object list the second prompt held.
+    """
+    second_line = '{"relationships":[' + relationships.text.removeprefix("]," + RELATIONSHIPS_OPEN)
+    return DecodeResult(
+        objects=objects.objects,
+        object_confidence=objects.object_confidence,
+        relationships=relationships.relationships,
+        relationship_confidence=relationships.relationship_confidence,
+        tokens=objects.tokens + relationships.tokens,
+        text=objects.text + "\n" + second_line,
+        stop_reason=relationships.stop_reason,
+    )
 
 
 def _merge_iou(options: GenerateOptions) -> float | None:

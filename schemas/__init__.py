@@ -2,7 +2,7 @@
 
 from .decoder_language import BinnedObject, BinnedRelationship, BinnedSceneGraph, BinRanges
 from .graph import Frame, ModelInfo, Relationship, ScanInput, SceneGraph, SceneObject, wrap_yaw
-from .options import GenerateOptions, GivenObject
+from .options import GenerateOptions, GivenObject, RelationPass
 
 __all__ = [
     "BinRanges",
@@ -13,6 +13,7 @@ __all__ = [
     "GenerateOptions",
     "GivenObject",
     "ModelInfo",
+    "RelationPass",
     "Relationship",
     "ScanInput",
     "SceneGraph",

@@ -2,9 +2,18 @@
 
 from __future__ import annotations
 
+from enum import StrEnum
+
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from .graph import LABEL_MAX_CHARS, PREDICATE_MAX_CHARS, Size3, Vec3
+
+
+class RelationPass(StrEnum):
+    """When the relationships are decoded (see ``GenerateOptions.relation_pass``)."""
+
+    SEPARATE = "separate"
+    JOINT = "joint"
 
 
 class GivenObject(BaseModel):
@@ -33,6 +42,14 @@ class GenerateOptions(BaseModel):
     predicates: list[str] | None = Field(
         default=None, description="Restrict predicates to this list.", max_length=500
     )
+    open_vocabulary: bool = Field(
+        default=False,
+        description=(
+            "Let labels and predicates be any text. By default a model that declares the words it was trained"
+            " on (the bundled one: the 160 3DSSG classes and 26 predicates) writes only those, unless"
+            " labels/predicates are given; a model that declares none is always open."
+        ),
+    )
     objects: list[GivenObject] | None = Field(
         default=None, description="Relation-only mode: decode only relationships among these objects."
     )
@@ -51,6 +68,15 @@ class GenerateOptions(BaseModel):
         description=(
             "Turn the scan about z so that its walls run along x and y before decoding (the model reads"
             " axis-aligned rooms best); the graph is in the input frame either way. false decodes the scan as uploaded."
+        ),
+    )
+    relation_pass: RelationPass = Field(
+        default=RelationPass.SEPARATE,
+        description=(
+            "separate: once the objects are decoded and merged, the same model decodes the relationships in a"
+            " second pass with those objects in its prompt (the relation-only prompt), so every relationship"
+            " names a kept object and the ids it copies are the ones it reads; joint: the relationships follow"
+            " the objects in the same pass. Ignored in relation-only mode."
         ),
     )
     temperature: float = Field(default=0.0, ge=0.0, le=5.0, description="0 means greedy.")

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
-from graphwrit3r.schemas.options import GenerateOptions
+from graphwrit3r.schemas.options import GenerateOptions, RelationPass
 
 from .config import MultiPredicate, ScoreConfig
 from .loaders import EvaluationDataError, discover_scenes
@@ -58,6 +58,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--no-align", action="store_true", help="decode scans as stored, without turning their walls onto x and y first"
     )
+    parser.add_argument(
+        "--relation-pass",
+        choices=[p.value for p in RelationPass],
+        default=None,
+        help="decode relationships in their own pass over the decoded objects (separate, the default) or after them (joint)",
+    )
     parser.add_argument("--device", default=None, help="torch device for the model (default: auto)")
     parser.add_argument(
         "--per-class", action="store_true", help="also print per-class recall, precision and centre distance"
@@ -90,6 +96,8 @@ def _base_options(args: argparse.Namespace) -> GenerateOptions | None:
     limits = {k: v for k, v in limits.items() if v is not None}
     if args.no_align:
         limits["align_walls"] = False
+    if args.relation_pass is not None:
+        limits["relation_pass"] = RelationPass(args.relation_pass)
     if args.merge_iou is not None:
         limits["merge_iou"] = None if args.merge_iou.strip().lower() == "none" else args.merge_iou
     return GenerateOptions(**limits) if limits else None

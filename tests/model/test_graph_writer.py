@@ -7,7 +7,7 @@ import json
 import pytest
 
 from graphwrit3r.model import GenerationCancelled, GraphWriter
-from graphwrit3r.schemas import GenerateOptions, GivenObject, SceneGraph
+from graphwrit3r.schemas import GenerateOptions, GivenObject, RelationPass, SceneGraph
 
 from .conftest import random_room, splats_from
 
@@ -27,12 +27,14 @@ def test_fifty_random_scenes_always_give_valid_graphs(tiny_writer):
             max_relationships=[0, 2, 10][seed % 3],
             max_new_tokens=[16, 40, 120, 300][seed % 4],
             merge_iou=[None, 0.25][seed % 2],
+            relation_pass=list(RelationPass)[(seed // 2) % 2],
         )
         _, data = _final(tiny_writer, point_cloud=random_room(seed, n=300), options=options)
         text = data["text"]
         if data["tokens"] < options.max_new_tokens:  # closed by the grammar, not cut by the budget
-            parsed = json.loads(text)
-            assert set(parsed) == {"objects", "relationships"}
+            documents = [json.loads(line) for line in text.split("\n")]  # a second line: the relationships pass
+            assert set(documents[0]) == {"objects", "relationships"}
+            assert [set(d) for d in documents[1:]] in ([], [{"relationships"}]) and text.count('"relationships"') == len(documents)
         graph = SceneGraph.model_validate(data["graph"])
         ids = {o.id for o in graph.objects}
         if options.merge_iou is None:
@@ -149,3 +151,93 @@ def test_turned_scan_is_decoded_aligned_and_returned_in_its_own_frame(tiny_write
              GivenObject(id=8, label="floor", center=(2.0, 2.0, 0.0), size=(4, 4, 0.05))]
     kept = tiny_writer.generate(point_cloud=cloud, options=GenerateOptions(objects=given, max_relationships=2, max_new_tokens=200))
     assert [(o.id, o.center, o.yaw) for o in kept.objects] == [(7, (2.0, 1.0, 0.45), 0.3), (8, (2.0, 2.0, 0.0), 0.0)]
+
+
+def test_separate_relation_pass_relates_the_kept_objects(tiny_writer):
+    """The relationships pass reads the merged objects, so its edges name kept ids (gaps included)."""
+    related_with_gaps = 0
+    for seed in range(40):
+        options = GenerateOptions(
+            temperature=0.7, seed=seed, max_objects=6, max_relationships=6, max_new_tokens=600,
+            labels=["chair", "table"], predicates=["next to"], merge_iou=0.0,
+        )
+        cloud = random_room(seed, n=300)
+        events, data = _final(tiny_writer, point_cloud=cloud, options=options)
+        graph = SceneGraph.model_validate(data["graph"])
+        ids = [o.id for o in graph.objects]
+        stages = [e.data["stage"] for e in events if e.type == "stage"]
+        assert stages[:3] == ["voxelize", "encode", "decode"]
+        if "relate" in stages:
+            assert stages[3:] == ["relate"] and len(ids) >= 2 and "relate" in graph.timings_ms
+        else:
+            assert not graph.relationships
+        types = [e.type for e in events]
+        if "relationship" in types:
+            assert max(i for i, t in enumerate(types) if t == "object") < types.index("relationship")
+        streamed = [e.data["relationship"] for e in events if e.type == "relationship"]
+        assert streamed == [r.model_dump(mode="json") for r in graph.relationships]
+        for rel in graph.relationships:
+            assert rel.subject in ids and rel.object in ids and rel.subject != rel.object
+        lines = data["text"].split("\n")
+        assert json.loads(lines[0])["relationships"] == []  # the objects pass writes none
+        if "relate" in stages:
+            assert lines[1].count('"relationships"') == 1, lines[1]
+            assert len(json.loads(lines[1])["relationships"]) >= len(graph.relationships)
+        progress = [e.data["tokens"] for e in events if e.type == "progress"]
+        assert progress == sorted(progress) and progress[-1] == data["tokens"] <= options.max_new_tokens
+        joint = tiny_writer.generate(point_cloud=cloud, options=options.model_copy(update={"relation_pass": "joint"}))
+        assert [o.model_dump() for o in joint.objects] == [o.model_dump() for o in graph.objects]
+        related_with_gaps += bool(graph.relationships) and ids != list(range(len(ids)))
+    assert related_with_gaps, "some seed merges a repeat and still relates the objects left"
+
+
+def test_the_model_writes_only_its_trained_words_unless_asked_for_open_text(tiny_writer):
+    labels = set(tiny_writer.config.trained_labels)
+    predicates = set(tiny_writer.config.trained_predicates)
+    assert len(labels) == 160 and "standing on" in predicates and "none" not in predicates
+    closed_labels, closed_predicates, open_labels = set(), set(), set()
+    for seed in range(8):
+        cloud = random_room(seed, n=300)
+        options = GenerateOptions(temperature=1.5, seed=seed, max_objects=5, max_relationships=5, max_new_tokens=400)
+        graph = tiny_writer.generate(point_cloud=cloud, options=options)
+        closed_labels |= {o.label for o in graph.objects}
+        closed_predicates |= {r.predicate for r in graph.relationships}
+        graph = tiny_writer.generate(point_cloud=cloud, options=options.model_copy(update={"open_vocabulary": True}))
+        open_labels |= {o.label for o in graph.objects}
+    assert closed_labels and closed_labels <= labels and closed_predicates <= predicates
+    assert open_labels - labels, "a random model writing free text leaves the trained labels"
+
+
+def test_relationship_ids_survive_merging_in_either_pass(tiny_writer, monkeypatch):
+    """A scripted decoder writes a chair twice: edges end on the kept chair, in both relation passes."""
+    import graphwrit3r.model.graph_writer as graph_writer
+    from graphwrit3r.model.decoding import DecodeResult
+    from graphwrit3r.schemas import BinnedObject, BinnedRelationship
+
+    chair = BinnedObject(id=0, label="chair", center=(100, 100, 20), size=(20, 20, 36), yaw=0)
+    table = BinnedObject(id=2, label="table", center=(160, 100, 16), size=(40, 24, 32), yaw=0)
+    decoded = [chair, chair.model_copy(update={"id": 1}), table]
+    second_prompts = []
+
+    def scripted_decode(llm, gtok, requests, **kwargs):
+        for i, request in enumerate(requests):
+            if request.given_objects is None:  # the objects pass; in one pass it also writes "repeat -> table"
+                edges = [] if request.options.max_relationships == 0 else [BinnedRelationship(subject=1, predicate="next to", object=2)]
+                yield i, DecodeResult(decoded, [1.0] * 3, edges, [0.9] * len(edges), tokens=40, text="{}")
+            else:  # the relationships pass reads the kept objects as positions 0 (chair) and 1 (table)
+                second_prompts.append([(o.id, o.label) for o in request.given_objects])
+                edge = BinnedRelationship(subject=1, predicate="next to", object=0)
+                yield i, DecodeResult(list(request.given_objects), [1.0, 1.0], [edge], [0.8], tokens=9, text='],"relationships":[]}')
+
+    monkeypatch.setattr(graph_writer, "decode", scripted_decode)
+    cloud = random_room(0, n=300)
+    joint = tiny_writer.generate(point_cloud=cloud, options={"relation_pass": "joint", "align_walls": False})
+    assert [o.id for o in joint.objects] == [0, 2] and not second_prompts
+    assert [(r.subject, r.predicate, r.object) for r in joint.relationships] == [(0, "next to", 2)]
+    events = list(tiny_writer.stream(point_cloud=cloud, options={"align_walls": False}))
+    separate = SceneGraph.model_validate(events[-1].data["graph"])
+    assert second_prompts == [[(0, "chair"), (1, "table")]]
+    assert [o.id for o in separate.objects] == [0, 2]
+    assert [(r.subject, r.object, r.confidence) for r in separate.relationships] == [(2, 0, 0.8)]
+    assert events[-1].data["tokens"] == 49 and "relate" in separate.timings_ms
+    assert events[-1].data["text"] == '{}\n{"relationships":[]}'

@@ -6,6 +6,7 @@ import pytest
 from graphwrit3r.cli import main
 from graphwrit3r.model.evaluation.loaders import discover_scenes
 from graphwrit3r.model.evaluation.runner import EvalModality, evaluate
+from graphwrit3r.schemas.options import RelationPass
 
 
 def dataset(tmp_path, build, with_scans=False):
@@ -144,3 +145,6 @@ def test_no_align_decodes_scans_as_stored():
     assert _base_options(parser.parse_args(["--data", "d"])) is None, "no flags: the model's defaults, aligned"
     options = _base_options(parser.parse_args(["--data", "d", "--no-align", "--max-objects", "5"]))
     assert options.align_walls is False and options.max_objects == 5
+    assert options.relation_pass is RelationPass.SEPARATE, "the default: relationships in their own pass"
+    joint = _base_options(parser.parse_args(["--data", "d", "--relation-pass", "joint"]))
+    assert joint.relation_pass is RelationPass.JOINT and joint.align_walls is True
