@@ -11,7 +11,8 @@ Without ``--model`` it uses the bundled default checkpoint, or a tiny random one
   length than about batching: a batch runs until its longest graph is done.)
 * decoding variants, same scenes one by one: relationships in their own pass over the merged
   objects (the default) against after the objects in one pass, and the model's trained words
-  against free text; seconds per scene, against the single-pass free-text decode.
+  against free text; seconds per scene (best of 3 rounds, the order turned each round), against
+  the single-pass free-text decode.
 * Qwen2.5-0.5B shape (random weights, bf16 on CPU): our grammar loop vs plain ``model.generate``
   (greedy, same prompt embeddings, no grammar, as many new tokens as ours emitted), ms per emitted token.
 Prints a table and writes ``bench/results/bench_decode.json``.
@@ -146,18 +147,18 @@ VARIANTS = {
 }
 
 
-def variant_runs(writer: GraphWriter, scenes, options: GenerateOptions) -> dict:
-    """Seconds, tokens and relationships per scene for each decoding variant (same scenes, this run)."""
-    out = {}
-    for name, update in VARIANTS.items():
-        variant = GenerateOptions.model_validate(options.model_dump() | update)
-        t0 = time.perf_counter()
-        graphs = [writer.generate(point_cloud=s.point_cloud, options=variant) for s in scenes]
-        out[name] = {
-            "s_per_scene": (time.perf_counter() - t0) / len(scenes),
-            "relationships_per_scene": float(np.mean([len(g.relationships) for g in graphs])),
-        }
-    return out
+def variant_runs(writer: GraphWriter, scenes, options: GenerateOptions, rounds: int = 3) -> dict:
+    """Seconds (best of ``rounds``, the order turned each round) and relationships per scene per variant."""
+    variants = {name: GenerateOptions.model_validate(options.model_dump() | u) for name, u in VARIANTS.items()}
+    best = dict.fromkeys(variants, float("inf"))
+    relationships = {}
+    for r in range(rounds):
+        for name in list(variants)[:: 1 if r % 2 == 0 else -1]:
+            t0 = time.perf_counter()
+            graphs = [writer.generate(point_cloud=s.point_cloud, options=variants[name]) for s in scenes]
+            best[name] = min(best[name], (time.perf_counter() - t0) / len(scenes))
+            relationships[name] = float(np.mean([len(g.relationships) for g in graphs]))
+    return {name: {"s_per_scene": best[name], "relationships_per_scene": relationships[name]} for name in variants}
 
 
 def main() -> None:
