@@ -55,17 +55,18 @@ class YawAlignment:
 
     def object_to_input(self, obj: SceneObject) -> SceneObject:
         """A box decoded in the aligned frame, in the input frame."""
-        if self.is_identity:
-            return obj
-        center = self.to_input(np.asarray([obj.center], np.float64))[0]
-        return obj.model_copy(update={"center": tuple(float(v) for v in center), "yaw": wrap_yaw(obj.yaw + self.angle)})
+        return self._turned_box(obj, self.angle)
 
     def given_to_aligned(self, obj: GivenObject) -> GivenObject:
         """A user's box (relation-only mode, input frame), in the aligned frame the model reads."""
+        return self._turned_box(obj, -self.angle)
+
+    def _turned_box(self, obj: SceneObject | GivenObject, angle: float):
+        """``obj`` with its centre turned by ``angle`` about the pivot and its yaw turned with it."""
         if self.is_identity:
             return obj
-        center = self.to_aligned(np.asarray([obj.center], np.float64))[0]
-        return obj.model_copy(update={"center": tuple(float(v) for v in center), "yaw": wrap_yaw(obj.yaw - self.angle)})
+        center = turn_about_z(np.asarray([obj.center], np.float64), angle, self.pivot)[0]
+        return obj.model_copy(update={"center": tuple(float(v) for v in center), "yaw": wrap_yaw(obj.yaw + angle)})
 
     def point_cloud(self, cloud: PointCloud) -> PointCloud:
         if self.is_identity:
