@@ -72,8 +72,14 @@ def resolve_device(name: str | None) -> torch.device:
     return torch.device(name)
 
 
-def load_checkpoint(directory: str | Path, device: str | None = None, dtype: str | None = None):
-    """Return ``(model, tokenizer)`` from a local directory (ours or SpatialLM 1.1's)."""
+def load_checkpoint(
+    directory: str | Path, device: str | None = None, dtype: str | None = None, config_changes: dict | None = None
+):
+    """Return ``(model, tokenizer)`` from a local directory (ours or SpatialLM 1.1's).
+
+    ``config_changes`` (e.g. ``{"fine_tokens": True}``) edits the saved config before the model is
+    built; the parameters that only the changed model has keep their fresh initialisation.
+    """
     directory = Path(directory)
     raw = _read_config(directory)
     model_type = raw.pop("model_type", MODEL_TYPE)
@@ -86,8 +92,16 @@ def load_checkpoint(directory: str | Path, device: str | None = None, dtype: str
         state = _load_weights(directory)
     else:
         raise ValueError(f"unsupported model_type {model_type!r} in {directory}")
+    new_parameters: set[str] = set()
+    if config_changes:
+        with torch.device("meta"):
+            before = set(GraphWriterModel(config).state_dict())
+        config = GraphWriterConfig.from_dict(config.to_dict() | config_changes)
     model = GraphWriterModel(config)
+    if config_changes:
+        new_parameters = set(model.state_dict()) - before
     missing, unexpected = model.load_state_dict(state, strict=False)
+    missing = [k for k in missing if k not in new_parameters]
     missing = [k for k in missing if not (k == "llm.lm_head.weight" and config.llm.tie_word_embeddings)]
     if model_type == SPATIALLM_MODEL_TYPE:
         missing = [k for k in missing if not k.startswith("splat_backbone.")]

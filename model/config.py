@@ -75,6 +75,10 @@ class GraphWriterConfig:
     # Add a learned projection of each scan token's position code (its mean xyz in bins, the code
     # the bin tokens start from) to its embedding. Not in SpatialLM; new models turn it on.
     scan_position_code: bool = False
+    # One scan token per cell of the encoder's penultimate stage (40 cm for the default encoder)
+    # instead of its last (80 cm): the parent token plus a projection of the cell's own features
+    # (``fine_proj``, zero at first so a coarse checkpoint starts as it was). About 4x the tokens.
+    fine_tokens: bool = False
     eos_token_id: int = 0
     pad_token_id: int = 0
     point_start_token_id: int = 1

@@ -1,6 +1,6 @@
 """Fusing point and splat tokens on the shared grid.
 
-Both encoders emit tokens at stride-16 cells in lexicographic (x, y, z) order. Where both
+Both encoders emit tokens at the same cells of the shared grid, in lexicographic (x, y, z) order. Where both
 modalities are present, a cell's token is the mean of the two; a cell that only one modality
 has is dropped (it is more likely a floater or a hole than a real surface). One modality alone
 passes through unchanged.
@@ -20,6 +20,7 @@ class CellTokens:
     coords: torch.Tensor
     tokens: torch.Tensor
     positions: torch.Tensor | None = None  # [K, 3] metres from the grid origin: mean of the token's voxels
+    detail: torch.Tensor | None = None  # [K, C] a fine cell's own features (fine tokens; ``tokens`` is its parent's)
 
 
 def cell_keys(coords: torch.Tensor) -> torch.Tensor:
@@ -51,4 +52,8 @@ def fuse(point: CellTokens | None, splat: CellTokens | None) -> CellTokens:
     positions = None
     if point.positions is not None and splat.positions is not None:
         positions = (point.positions[pi] + splat.positions[si]) / 2
-    return CellTokens(coords=point.coords[pi], tokens=(point.tokens[pi] + splat.tokens[si]) / 2, positions=positions)
+    detail = None
+    if point.detail is not None and splat.detail is not None:
+        detail = (point.detail[pi] + splat.detail[si]) / 2
+    tokens = (point.tokens[pi] + splat.tokens[si]) / 2
+    return CellTokens(coords=point.coords[pi], tokens=tokens, positions=positions, detail=detail)

@@ -30,9 +30,12 @@ class EncodedScene:
 
 
 def _run_encoder(
-    encoder: nn.Module, inputs: Sequence[EncoderInput | None], device: torch.device, cell_size: float
+    encoder: nn.Module, inputs: Sequence[EncoderInput | None], device: torch.device, cell_size: float, fine: bool = False
 ) -> list[CellTokens | None]:
-    """Encode every present input of one modality in one batched call; positions = pooled voxel centres."""
+    """Encode every present input of one modality in one batched call; positions = pooled voxel centres.
+
+    ``fine``: cells of the penultimate stage, each with its parent's token and its own ``detail``.
+    """
     present = [i for i, x in enumerate(inputs) if x is not None]
     results: list[CellTokens | None] = [None] * len(inputs)
     if not present:
@@ -43,15 +46,28 @@ def _run_encoder(
         [torch.full((len(inputs[i].grid_coord),), b, dtype=torch.long) for b, i in enumerate(present)]
     ).to(device)
     centres = (coords.to(torch.float32) + 0.5) * cell_size
-    out = encoder(grid_coord=coords, feat=feats, batch=batch, coord=centres)
+    out = encoder(grid_coord=coords, feat=feats, batch=batch, coord=centres, fine=fine)
     for b, i in enumerate(present):
-        rows = out.batch == b
-        results[i] = CellTokens(coords=out.grid_coord[rows], tokens=out.tokens[rows], positions=out.coord[rows])
+        if out.fine is not None:
+            cells = out.fine
+            rows = cells.batch == b
+            results[i] = CellTokens(
+                coords=cells.grid_coord[rows],
+                tokens=out.tokens[cells.parent[rows]],
+                positions=cells.coord[rows],
+                detail=cells.feat[rows],
+            )
+        else:
+            rows = out.batch == b
+            results[i] = CellTokens(coords=out.grid_coord[rows], tokens=out.tokens[rows], positions=out.coord[rows])
     return results
 
 
-def _normalized(cells: CellTokens | None, norm: nn.Module) -> CellTokens | None:
-    return None if cells is None else CellTokens(cells.coords, norm(cells.tokens), cells.positions)
+def _normalized(cells: CellTokens | None, norm: nn.Module, detail_norm: nn.Module | None) -> CellTokens | None:
+    if cells is None:
+        return None
+    detail = cells.detail if cells.detail is None or detail_norm is None else detail_norm(cells.detail)
+    return CellTokens(cells.coords, norm(cells.tokens), cells.positions, detail)
 
 
 class GraphWriterModel(nn.Module):
@@ -68,6 +84,16 @@ class GraphWriterModel(nn.Module):
             self.splat_token_norm = nn.LayerNorm(width)
         if config.scan_position_code:
             self.position_proj = nn.Linear(3 * hidden, hidden)
+        if config.fine_tokens:
+            detail = self.point_backbone.config.enc_channels[-2]
+            if self.splat_backbone.config.enc_channels[-2] != detail:
+                raise ValueError("fine tokens need the same penultimate width in both encoders")
+            if config.normalize_tokens:
+                self.point_detail_norm = nn.LayerNorm(detail)
+                self.splat_detail_norm = nn.LayerNorm(detail)
+            self.fine_proj = nn.Linear(detail, hidden)
+            nn.init.zeros_(self.fine_proj.weight)  # a coarse checkpoint's behaviour is the starting point
+            nn.init.zeros_(self.fine_proj.bias)
         self.llm = Qwen2ForCausalLM(config.llm.to_qwen2(pad_token_id=config.pad_token_id, eos_token_id=config.eos_token_id))
 
     @property
@@ -77,11 +103,14 @@ class GraphWriterModel(nn.Module):
     def encode(self, scenes: Sequence[PreparedScene]) -> list[EncodedScene]:
         device = self.device
         cell = self.config.cell_size
-        points = _run_encoder(self.point_backbone, [s.point for s in scenes], device, cell)
-        splats = _run_encoder(self.splat_backbone, [s.splat for s in scenes], device, cell)
+        fine = self.config.fine_tokens
+        points = _run_encoder(self.point_backbone, [s.point for s in scenes], device, cell, fine)
+        splats = _run_encoder(self.splat_backbone, [s.splat for s in scenes], device, cell, fine)
         if self.config.normalize_tokens:
-            points = [_normalized(t, self.point_token_norm) for t in points]
-            splats = [_normalized(t, self.splat_token_norm) for t in splats]
+            point_detail = getattr(self, "point_detail_norm", None)
+            splat_detail = getattr(self, "splat_detail_norm", None)
+            points = [_normalized(t, self.point_token_norm, point_detail) for t in points]
+            splats = [_normalized(t, self.splat_token_norm, splat_detail) for t in splats]
         return [EncodedScene(point=p, splat=s, fused=fuse(p, s)) for p, s in zip(points, splats, strict=True)]
 
     def project(self, encoded: EncodedScene) -> torch.Tensor:
@@ -89,6 +118,8 @@ class GraphWriterModel(nn.Module):
         tokens = encoded.fused.tokens
         dtype = self.point_proj[0].weight.dtype
         embeds = self.point_proj(tokens.to(dtype))
+        if self.config.fine_tokens:
+            embeds = embeds + self.fine_proj(encoded.fused.detail.to(dtype))
         if self.config.scan_position_code:
             embeds = embeds + self.position_proj(self.position_code(encoded.fused.positions).to(dtype))
         return embeds

@@ -19,6 +19,7 @@ from graphwrit3r.model.encoders.errors import EncoderInputError
 from graphwrit3r.model.encoders.features import point_features, splat_features
 from graphwrit3r.model.encoders.sonata import (
     EncoderOutput,
+    FineCells,
     SonataEncoder,
     build_point_encoder,
     build_splat_encoder,
@@ -30,6 +31,7 @@ __all__ = [
     "EncoderConfig",
     "EncoderInputError",
     "EncoderOutput",
+    "FineCells",
     "SonataEncoder",
     "build_point_encoder",
     "build_splat_encoder",

@@ -31,6 +31,22 @@ MAX_GRID_COORD = (1 << CELL_BITS) - 2
 
 
 @dataclass
+class FineCells:
+    """The penultimate stage's cells (one pooling finer than the tokens), sorted by (batch, x, y, z).
+
+    Why: a model can give the LLM one token per fine cell, built from its parent token plus the
+    cell's own features, without a second encoder (see ``GraphWriterConfig.fine_tokens``).
+    """
+
+    feat: Tensor  # [M, C] output of the penultimate stage
+    grid_coord: Tensor  # [M, 3] int64: input grid // (total stride / last stride)
+    batch: Tensor  # [M] int64
+    parent: Tensor  # [M] int64: row of each cell's token in ``EncoderOutput.tokens``
+    voxel_to_cell: Tensor  # [N] int64: fine cell of every input voxel
+    coord: Tensor | None = None  # [M, 3] mean of the ``coord`` passed in
+
+
+@dataclass
 class EncoderOutput:
     """Tokens at the final-stage cells, sorted by (batch, x, y, z)."""
 
@@ -41,6 +57,7 @@ class EncoderOutput:
     coord: Tensor | None = None  # [K, 3] pooled mean of the ``coord`` passed in (None if none was)
     pooling_inverse: list[Tensor] = field(default_factory=list)  # per pooling: parent row -> pooled row
     trace: dict[str, Tensor] | None = None  # intermediates by fixture name when requested
+    fine: FineCells | None = None  # the penultimate stage's cells, when ``forward(fine=True)``
 
 
 class EncoderStage(nn.Module):
@@ -95,6 +112,7 @@ class SonataEncoder(nn.Module):
         order_perms: Sequence[Sequence[int]] | None = None,
         trace: bool = False,
         coord: Tensor | None = None,
+        fine: bool = False,
     ) -> EncoderOutput:
         """Encode voxels; rows need not be sorted, and several scenes may share one call.
 
@@ -103,8 +121,11 @@ class SonataEncoder(nn.Module):
         when ``config.rotate_orders_per_stage``. ``coord`` (metres [N, 3], optional) is only carried
         and averaged by the poolings, to give ``EncoderOutput.coord``. ``trace=True`` records the
         intermediates under the parity fixture's array names in ``EncoderOutput.trace``.
+        ``fine=True`` also returns the penultimate stage's cells (:class:`FineCells`).
         """
         cfg = self.config
+        if fine and cfg.num_stages < 2:
+            raise EncoderInputError("no_fine_stage", "fine cells need an encoder with at least two stages")
         grid_coord, feat, batch, num_scenes = self._checked_inputs(grid_coord, feat, batch)
         perms = self._stage_perms(order_perms)
         if coord is not None and (not isinstance(coord, Tensor) or coord.shape != grid_coord.shape):
@@ -118,9 +139,12 @@ class SonataEncoder(nn.Module):
             trace={} if trace else None,
         )
         point.record("embed_feat", point.feat)
+        penultimate: Point | None = None
         for s in range(cfg.num_stages):
             stage = self.enc[f"enc{s}"]
             if s > 0:
+                if fine and s == cfg.num_stages - 1:
+                    penultimate = point
                 point = stage.down(point)
             used_rows = None if trace else min(len(cfg.order), cfg.enc_depths[s])
             point.serialize(cfg.order, perms[s], used_rows)
@@ -141,7 +165,15 @@ class SonataEncoder(nn.Module):
             coord=token_coord,
             pooling_inverse=point.pooling_inverse,
             trace=point.trace,
+            fine=None if penultimate is None else self._fine_cells(penultimate, to_token),
         )
+
+    def _fine_cells(self, point: Point, voxel_to_token: Tensor) -> FineCells:
+        """The penultimate stage's rows in (batch, x, y, z) order and the token each pools into."""
+        feat, cells, batch, to_cell, coord = self._final_tokens(point, voxel_to_token.shape[0])
+        parent = torch.empty(cells.shape[0], dtype=torch.long, device=cells.device)
+        parent[to_cell] = voxel_to_token  # every voxel of a fine cell pools into the same token
+        return FineCells(feat=feat, grid_coord=cells, batch=batch, parent=parent, voxel_to_cell=to_cell, coord=coord)
 
     def _final_tokens(self, point: Point, n_in: int) -> tuple[Tensor, Tensor, Tensor, Tensor, Tensor | None]:
         """Final rows in (batch, x, y, z) order, plus the input-voxel → token map."""

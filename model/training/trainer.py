@@ -60,9 +60,13 @@ class Trainer:
         if resume:
             self.model, self.tokenizer = load_checkpoint(self.out / "last", device="cpu", dtype="float32")
         elif config.init_from:
-            self.model, self.tokenizer = load_checkpoint(config.init_from, device="cpu", dtype="float32")
+            self.model, self.tokenizer = load_checkpoint(
+                config.init_from, device="cpu", dtype="float32", config_changes=config.model_changes
+            )
         else:
-            self.model, self.tokenizer = new_model(config.model_size, seed=config.seed, max_input_voxels=config.max_input_voxels)
+            self.model, self.tokenizer = new_model(
+                config.model_size, seed=config.seed, max_input_voxels=config.max_input_voxels, **config.model_changes
+            )
         self.model.config.training = _training_record(config, self.model.config.training, resumed=resume)
         self.device = resolve_device(config.device)
         self.model.to(self.device).train()

@@ -81,3 +81,46 @@ def test_unknown_model_type_is_refused(tmp_path):
     (tmp_path / "config.json").write_text(json.dumps({"model_type": "llama"}))
     with pytest.raises(ValueError, match="unsupported model_type"):
         load_checkpoint(tmp_path)
+
+
+def test_config_changes_give_fine_tokens_that_start_from_the_coarse_projection(tiny_checkpoint, tmp_path):
+    from graphwrit3r.model.checkpoint import save_checkpoint
+    from graphwrit3r.model.graph_writer import GraphWriter
+    from graphwrit3r.model.inputs import prepare_scene
+
+    from .conftest import random_room, splats_from
+
+    coarse, _ = load_checkpoint(tiny_checkpoint, device="cpu")
+    fine, tokenizer = load_checkpoint(tiny_checkpoint, device="cpu", config_changes={"fine_tokens": True})
+    assert fine.config.fine_tokens and not coarse.config.fine_tokens
+    cloud = random_room(3)
+    c = coarse.config
+    for splats in (None, splats_from(cloud)):
+        scene = prepare_scene(cloud, splats, cell_size=c.cell_size, max_voxels=c.max_input_voxels)
+        with torch.no_grad():
+            ec, ef = coarse.encode([scene])[0], fine.encode([scene])[0]
+            assert len(ef.fused.tokens) > len(ec.fused.tokens)
+            coarse_row = {tuple(x): i for i, x in enumerate(ec.fused.coords.tolist())}
+            parents = torch.tensor([coarse_row[tuple(x)] for x in (ef.fused.coords // 2).tolist()])
+            if splats is None:  # point-only: every fine cell carries its parent's projected token
+                torch.testing.assert_close(fine.point_proj(ef.fused.tokens), coarse.point_proj(ec.fused.tokens)[parents])
+            position = fine.position_proj(fine.position_code(ef.fused.positions)) if c.scan_position_code else 0
+            torch.testing.assert_close(fine.project(ef), fine.point_proj(ef.fused.tokens) + position)  # fine_proj is 0
+    save_checkpoint(fine, tokenizer, tmp_path / "fine")
+    graph = GraphWriter.from_pretrained(tmp_path / "fine", device="cpu").generate(point_cloud=cloud)
+    ids = {o.id for o in graph.objects}  # the fine model decodes end to end into a valid graph
+    assert all(r.subject in ids and r.object in ids for r in graph.relationships)
+    assert type(graph).model_validate_json(graph.model_dump_json()) == graph
+
+
+def test_config_changes_do_not_excuse_weights_missing_for_other_reasons(tiny_checkpoint, tmp_path):
+    from safetensors.torch import load_file
+
+    for name in ("config.json", "tokenizer.json", "tokenizer_config.json"):
+        if (Path(tiny_checkpoint) / name).exists():
+            (tmp_path / name).write_bytes((Path(tiny_checkpoint) / name).read_bytes())
+    state = load_file(str(Path(tiny_checkpoint) / "model.safetensors"))
+    state.pop("point_proj.0.weight")
+    save_file(state, str(tmp_path / "model.safetensors"))
+    with pytest.raises(ValueError, match="point_proj.0.weight"):
+        load_checkpoint(tmp_path, device="cpu", config_changes={"fine_tokens": True})

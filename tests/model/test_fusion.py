@@ -26,3 +26,14 @@ def test_disjoint_voxels_leave_nothing():
     splat = _cells([[9, 9, 9]], [[2.0]])
     fused = fuse(point, splat)
     assert fused.coords.shape == (0, 3) and fused.tokens.shape == (0, 1)
+
+
+def test_fine_token_details_are_averaged_with_their_tokens():
+    coords_a = torch.tensor([[0, 0, 0], [1, 0, 0]])
+    coords_b = torch.tensor([[1, 0, 0], [2, 0, 0]])
+    a = CellTokens(coords_a, torch.tensor([[1.0], [2.0]]), detail=torch.tensor([[10.0, 0.0], [20.0, 2.0]]))
+    b = CellTokens(coords_b, torch.tensor([[4.0], [6.0]]), detail=torch.tensor([[40.0, 4.0], [60.0, 6.0]]))
+    fused = fuse(a, b)
+    assert fused.coords.tolist() == [[1, 0, 0]]
+    assert fused.tokens.tolist() == [[3.0]]
+    assert fused.detail.tolist() == [[30.0, 3.0]]

@@ -209,3 +209,30 @@ def test_coord_is_carried_and_averaged_like_sonata(encoder, voxels):
 def run_with_coord(enc, grid, coord):
     with torch.no_grad():
         return enc(grid, torch.randn(len(grid), enc.in_channels), coord=coord)
+
+
+def test_fine_cells_are_the_penultimate_stage_and_name_their_parent_token(encoder, voxels):
+    feat = torch.randn(len(voxels), 6)
+    with torch.no_grad():
+        plain = encoder(grid_coord=voxels, feat=feat)
+        out = encoder(grid_coord=voxels, feat=feat, fine=True, trace=True)
+    fine = out.fine
+    assert plain.fine is None
+    torch.testing.assert_close(out.tokens, plain.tokens)  # asking for fine cells changes nothing else
+    assert torch.equal(fine.grid_coord, torch.unique(voxels // 8, dim=0))
+    assert torch.equal(fine.grid_coord[fine.voxel_to_cell], voxels // 8)
+    assert torch.equal(out.grid_coord[fine.parent], fine.grid_coord // 2)
+    assert torch.equal(fine.parent[fine.voxel_to_cell], out.voxel_to_token)
+    last = encoder.config.num_stages - 1
+    torch.testing.assert_close(fine.feat, out.trace[f"s{last - 1}_out"])
+    assert fine.feat.shape[1] == encoder.config.enc_channels[-2]
+
+
+def test_fine_cells_need_two_stages(voxels):
+    one_stage = EncoderConfig.from_dict(
+        build_point_encoder("tiny").config.to_dict()
+        | {"enc_depths": (1,), "enc_channels": (32,), "enc_num_head": (2,), "enc_patch_size": (64,), "stride": ()}
+    )
+    with pytest.raises(EncoderInputError) as err:
+        SonataEncoder(one_stage)(grid_coord=voxels, feat=torch.randn(len(voxels), 6), fine=True)
+    assert err.value.code == "no_fine_stage"

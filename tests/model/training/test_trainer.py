@@ -123,3 +123,17 @@ def test_a_continuation_run_keeps_the_provenance_of_the_run_it_started_from(tmp_
     assert resumed.step == 1
     assert resumed.model.config.training["config"]["steps"] == 2
     assert resumed.model.config.training["started_from"]["config"]["out_dir"] == str(tmp_path / "a" / "run")
+
+
+def test_model_changes_turn_a_coarse_checkpoint_into_a_fine_token_model_that_learns(tmp_path):
+    first = _trainer(tmp_path / "a", steps=1)
+    first.train()
+    second = _trainer(
+        tmp_path / "b", steps=3, init_from=str(tmp_path / "a" / "run" / "last"), model_changes={"fine_tokens": True}
+    )
+    assert second.model.config.fine_tokens
+    assert not second.model.fine_proj.weight.any()  # starts as the coarse model
+    second.train()
+    assert second.model.fine_proj.weight.abs().sum() > 0  # the fine features get gradient
+    resumed = _trainer(tmp_path / "b", steps=3)  # the saved config keeps the change
+    assert resumed.model.config.fine_tokens and resumed.step == 3
