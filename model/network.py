@@ -138,7 +138,11 @@ class GraphWriterModel(nn.Module):
 
 
 def alignment_pairs(encoded: EncodedScene) -> tuple[torch.Tensor, torch.Tensor] | None:
-    """Co-located (point, splat) token pairs of a dual-modality scene, or None."""
+    """Co-located (point, splat) token pairs of a dual-modality scene, or None.
+
+    With fine tokens the pairs are the parent tokens of the co-located fine cells (the encoders'
+    outputs, which is what the alignment loss aligns).
+    """
     if encoded.point is None or encoded.splat is None:
         return None
     pi, si = colocated(encoded.point, encoded.splat)
