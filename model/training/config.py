@@ -16,7 +16,7 @@ class TrainConfig:
     out_dir: str = "runs/default"
     model_size: str = "default"  # "tiny" | "default" | "qwen2.5-0.5b" (see model/factory.py)
     init_from: str | None = None  # a checkpoint directory (ours or SpatialLM 1.1) to start from
-    model_changes: dict = field(default_factory=dict)  # GraphWriterConfig edits applied to init_from, e.g. fine_tokens
+    model_changes: dict = field(default_factory=dict)  # GraphWriterConfig edits (init_from's or a new model's), e.g. fine_tokens
     seed: int = 0
     steps: int = 4000
     batch_size: int = 4
