@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from timing import best_of_turned, sample_rooms
 from transformers import DynamicCache
 
 from graphwrit3r.model import GraphWriter
@@ -36,12 +37,6 @@ from graphwrit3r.model.decoding import DecodeRequest, decode
 from graphwrit3r.schemas import GenerateOptions
 
 RESULTS = Path(__file__).resolve().parent / "results" / "bench_decode.json"
-
-
-def sample_scenes(count: int):
-    from graphwrit3r.model.synth import generate_scene, scene_seed
-
-    return [generate_scene(scene_seed("test", i)) for i in range(count)]
 
 
 def load_writer(model: str | None) -> GraphWriter:
@@ -150,15 +145,19 @@ VARIANTS = {
 def variant_runs(writer: GraphWriter, scenes, options: GenerateOptions, rounds: int = 3) -> dict:
     """Seconds (best of ``rounds``, the order turned each round) and relationships per scene per variant."""
     variants = {name: GenerateOptions.model_validate(options.model_dump() | u) for name, u in VARIANTS.items()}
-    best = dict.fromkeys(variants, float("inf"))
-    relationships = {}
-    for r in range(rounds):
-        for name in list(variants)[:: 1 if r % 2 == 0 else -1]:
-            t0 = time.perf_counter()
-            graphs = [writer.generate(point_cloud=s.point_cloud, options=variants[name]) for s in scenes]
-            best[name] = min(best[name], (time.perf_counter() - t0) / len(scenes))
-            relationships[name] = float(np.mean([len(g.relationships) for g in graphs]))
-    return {name: {"s_per_scene": best[name], "relationships_per_scene": relationships[name]} for name in variants}
+
+    def decode_all(variant: GenerateOptions) -> list:
+        return [writer.generate(point_cloud=s.point_cloud, options=variant) for s in scenes]
+
+    runs = {name: (lambda v=variant: decode_all(v)) for name, variant in variants.items()}
+    best, graphs = best_of_turned(runs, rounds)
+    return {
+        name: {
+            "s_per_scene": best[name] / len(scenes),
+            "relationships_per_scene": float(np.mean([len(g.relationships) for g in graphs[name]])),
+        }
+        for name in variants
+    }
 
 
 def main() -> None:
@@ -172,7 +171,7 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     writer = load_writer(args.model)
     writer.warmup()
-    scenes = sample_scenes(max(args.scenes, 8))
+    scenes = sample_rooms(max(args.scenes, 8))
     options = GenerateOptions(max_new_tokens=2048)
     runs = [constrained_run(writer, s, options) for s in scenes[: args.scenes]]
     tokens = np.array([r["tokens"] for r in runs])

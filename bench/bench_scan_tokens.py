@@ -3,7 +3,8 @@
 Usage: ``python bench/bench_scan_tokens.py [--baseline DIR] [--model DIR] [--scenes 4] [--threads 2]``.
 
 ``--baseline`` (default: the bundled checkpoint) and ``--model`` (default: the baseline turned into
-a fine-token model, ``config_changes={"fine_tokens": True}``, so only the token count differs) decode
+a fine-token model, ``config_changes={"fine_tokens": True}``, so only the token count differs; the
+bundled model already has fine tokens, so compare it against an 80 cm checkpoint given as ``--baseline``) decode
 the same synthetic test rooms from their point clouds, one by one, best of 3 rounds with the order
 turned each round. Reported per model: scan tokens per room, output tokens, encode / decode / relate
 milliseconds, decode milliseconds per output token (the cost of the longer prompt per token, whatever
@@ -16,23 +17,17 @@ from __future__ import annotations
 import argparse
 import json
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 import torch
+from timing import best_of_turned, sample_rooms
 
 from graphwrit3r.model import GraphWriter
 from graphwrit3r.model.checkpoint import default_model_dir, load_checkpoint, save_checkpoint
 from graphwrit3r.schemas import GenerateOptions
 
 RESULTS = Path(__file__).resolve().parent / "results" / "bench_scan_tokens.json"
-
-
-def sample_scenes(count: int):
-    from graphwrit3r.model.synth import generate_scene, scene_seed
-
-    return [generate_scene(scene_seed("test", i)) for i in range(count)]
 
 
 def fine_copy(baseline: Path) -> Path:
@@ -54,18 +49,14 @@ def decode_one(writer: GraphWriter, scene, options: GenerateOptions) -> dict:
 
 
 def measure(writers: dict[str, GraphWriter], scenes, options: GenerateOptions, rounds: int = 3) -> dict:
-    best = dict.fromkeys(writers, float("inf"))
+    runs = {name: (lambda w=writer: [decode_one(w, s, options) for s in scenes]) for name, writer in writers.items()}
+    best, results = best_of_turned(runs, rounds)
     stats: dict[str, dict] = {}
-    for r in range(rounds):
-        for name in list(writers)[:: 1 if r % 2 == 0 else -1]:
-            t0 = time.perf_counter()
-            results = [decode_one(writers[name], s, options) for s in scenes]
-            best[name] = min(best[name], (time.perf_counter() - t0) / len(scenes))
-            timings = [d["graph"]["timings_ms"] for d in results]
-            stats[name] = {k: float(np.mean([t.get(k, 0.0) for t in timings])) for k in ("encode", "decode", "relate")}
-            stats[name]["output_tokens"] = float(np.mean([d["tokens"] for d in results]))
     for name, writer in writers.items():
-        stats[name]["s_per_scene"] = best[name]
+        timings = [d["graph"]["timings_ms"] for d in results[name]]
+        stats[name] = {k: float(np.mean([t.get(k, 0.0) for t in timings])) for k in ("encode", "decode", "relate")}
+        stats[name]["output_tokens"] = float(np.mean([d["tokens"] for d in results[name]]))
+        stats[name]["s_per_scene"] = best[name] / len(scenes)
         stats[name]["scan_tokens"] = float(np.mean([scan_tokens(writer, s) for s in scenes]))
     return stats
 
@@ -84,7 +75,7 @@ def main() -> None:
                "model": GraphWriter.from_pretrained(model, device="cpu")}
     for writer in writers.values():
         writer.warmup()
-    scenes = sample_scenes(args.scenes)
+    scenes = sample_rooms(args.scenes)
     stats = measure(writers, scenes, GenerateOptions(max_new_tokens=2048))
     report = {"baseline": str(baseline), "model": str(model), "threads": args.threads, "scenes": args.scenes,
               "fine_tokens": {n: w.model.config.fine_tokens for n, w in writers.items()}, "stats": stats}
