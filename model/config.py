@@ -79,6 +79,10 @@ class GraphWriterConfig:
     # instead of its last (80 cm): the parent token plus a projection of the cell's own features
     # (``fine_proj``, zero at first so a coarse checkpoint starts as it was). About 4x the tokens.
     fine_tokens: bool = False
+    # A linear head on each fine cell's features that says which trained labels the cell holds,
+    # trained with TrainConfig.cell_class_weight so the encoder learns thin wall items and small
+    # objects from dense labels; not in the paper, unused at inference. Needs fine_tokens.
+    cell_class_head: bool = False
     eos_token_id: int = 0
     pad_token_id: int = 0
     point_start_token_id: int = 1

@@ -21,6 +21,7 @@ class CellTokens:
     tokens: torch.Tensor
     positions: torch.Tensor | None = None  # [K, 3] metres from the grid origin: mean of the token's voxels
     detail: torch.Tensor | None = None  # [K, C] a fine cell's own features (fine tokens; ``tokens`` is its parent's)
+    voxel_cell: torch.Tensor | None = None  # [N] row of each input voxel's fine cell (fine tokens, one modality)
 
 
 def cell_keys(coords: torch.Tensor) -> torch.Tensor:

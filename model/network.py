@@ -6,8 +6,9 @@ Parameter names follow SpatialLM (``point_backbone.*``, ``point_proj.0/2``, and 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import torch
 from torch import nn
@@ -47,19 +48,24 @@ def _run_encoder(
     ).to(device)
     centres = (coords.to(torch.float32) + 0.5) * cell_size
     out = encoder(grid_coord=coords, feat=feats, batch=batch, coord=centres, fine=fine)
+    voxel_start = 0
     for b, i in enumerate(present):
+        voxel_end = voxel_start + len(inputs[i].grid_coord)
         if out.fine is not None:
             cells = out.fine
             rows = cells.batch == b
+            first_cell = int((cells.batch < b).sum())  # cells are sorted by batch
             results[i] = CellTokens(
                 coords=cells.grid_coord[rows],
                 tokens=out.tokens[cells.parent[rows]],
                 positions=cells.coord[rows],
                 detail=cells.feat[rows],
+                voxel_cell=cells.voxel_to_cell[voxel_start:voxel_end] - first_cell,
             )
         else:
             rows = out.batch == b
             results[i] = CellTokens(coords=out.grid_coord[rows], tokens=out.tokens[rows], positions=out.coord[rows])
+        voxel_start = voxel_end
     return results
 
 
@@ -67,7 +73,7 @@ def _normalized(cells: CellTokens | None, norm: nn.Module, detail_norm: nn.Modul
     if cells is None:
         return None
     detail = cells.detail if cells.detail is None or detail_norm is None else detail_norm(cells.detail)
-    return CellTokens(cells.coords, norm(cells.tokens), cells.positions, detail)
+    return replace(cells, tokens=norm(cells.tokens), detail=detail)
 
 
 class GraphWriterModel(nn.Module):
@@ -94,6 +100,15 @@ class GraphWriterModel(nn.Module):
             self.fine_proj = nn.Linear(detail, hidden)
             nn.init.zeros_(self.fine_proj.weight)  # a coarse checkpoint's behaviour is the starting point
             nn.init.zeros_(self.fine_proj.bias)
+        if config.cell_class_head:
+            if not (config.fine_tokens and config.trained_labels):
+                raise ValueError("a cell class head needs fine tokens and trained labels")
+            labels = len(config.trained_labels)
+            self.cell_class_head = nn.Linear(detail, labels)
+            nn.init.zeros_(self.cell_class_head.weight)  # no gradient reaches the encoder until the head has learnt
+            # each label starts at probability 1/labels: at 1/2 the loss starts at 160 * 0.69 and AdamW,
+            # whose steps are lr-sized, would take thousands of steps just to learn that most cells are empty
+            nn.init.constant_(self.cell_class_head.bias, -math.log(labels - 1))
         self.llm = Qwen2ForCausalLM(config.llm.to_qwen2(pad_token_id=config.pad_token_id, eos_token_id=config.eos_token_id))
 
     @property
@@ -123,6 +138,10 @@ class GraphWriterModel(nn.Module):
         if self.config.scan_position_code:
             embeds = embeds + self.position_proj(self.position_code(encoded.fused.positions).to(dtype))
         return embeds
+
+    def cell_class_logits(self, cells: CellTokens) -> torch.Tensor:
+        """[M, labels] logits of which trained labels each fine cell of one modality holds (training aid)."""
+        return self.cell_class_head(cells.detail.to(self.cell_class_head.weight.dtype))
 
     def position_code(self, positions: torch.Tensor) -> torch.Tensor:
         """[K, 3·hidden] code of token positions (metres from the grid origin) in fractional position bins."""

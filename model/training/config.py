@@ -37,6 +37,9 @@ class TrainConfig:
     lambda_nce: float = 1.0
     lambda_cos: float = 1.0
     lambda_mse: float = 1.0
+    # weight of the per-cell class loss (needs a model with cell_class_head; model/training/cell_classes.py).
+    # Not in the paper: dense labels that synthetic scans have, for a small model trained on a CPU.
+    cell_class_weight: float = 0.0
     max_input_voxels: int = 24000
     max_target_tokens: int = 2048
     synth: dict = field(default_factory=dict)  # SynthConfig overrides

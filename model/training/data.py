@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import queue
 import threading
-from collections.abc import Iterator
-from dataclasses import dataclass
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +17,7 @@ import numpy as np
 from graphwrit3r.model.inputs import PreparedScene, prepare_scene
 from graphwrit3r.model.io.types import GaussianSplat, PointCloud
 from graphwrit3r.model.language import binned_to_text, graph_to_binned
+from graphwrit3r.model.training.cell_classes import object_classes, voxel_classes
 from graphwrit3r.schemas import BinRanges, SceneGraph
 
 
@@ -26,6 +27,8 @@ class RawScene:
     graph: SceneGraph
     point_cloud: PointCloud | None
     gaussians: GaussianSplat | None
+    point_object_ids: np.ndarray | None = None  # [N] graph object id of each point (-1: none); synthetic scans
+    splat_object_ids: np.ndarray | None = None  # [M] the same for each splat
 
 
 @dataclass
@@ -35,6 +38,8 @@ class Sample:
     scene: PreparedScene
     target_ids: list[int]
     graph: SceneGraph
+    # per encoder input ("point" / "splat"): (voxel rows, class indices), see cell_classes.voxel_classes
+    voxel_classes: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
 
 
 def choose_modality(rng: np.random.Generator, p_drop_points: float, p_drop_splats: float) -> str:
@@ -48,8 +53,9 @@ def choose_modality(rng: np.random.Generator, p_drop_points: float, p_drop_splat
 
 def make_sample(
     raw: RawScene, modality: str, tokenizer, bins: BinRanges, cell_size: float, max_voxels: int, seed: int, max_tokens: int,
-    bin_margin: float = 0.0,
+    bin_margin: float = 0.0, class_names: Sequence[str] | None = None,
 ) -> Sample:
+    """``class_names``: also label the voxels with the classes of the objects in them (when the scan knows them)."""
     pc = raw.point_cloud if modality in ("pcd", "both") else None
     gs = raw.gaussians if modality in ("3dgs", "both") else None
     if pc is None and gs is None:
@@ -57,14 +63,24 @@ def make_sample(
     scene = prepare_scene(pc, gs, cell_size=cell_size, max_voxels=max_voxels, seed=seed, bin_margin=bin_margin)
     text = binned_to_text(graph_to_binned(raw.graph, scene.bin_origin, bins))
     ids = tokenizer.encode(text, add_special_tokens=False)[: max_tokens - 1] + [tokenizer.eos_token_id]
-    return Sample(raw.name, modality, scene, ids, raw.graph)
+    labelled = {}
+    if class_names:
+        classes = object_classes(raw.graph, class_names)
+        for key, scan, object_ids, inputs in (
+            ("point", pc, raw.point_object_ids, scene.point), ("splat", gs, raw.splat_object_ids, scene.splat)
+        ):
+            if scan is not None and inputs is not None and object_ids is not None and len(object_ids) == len(scan.xyz):
+                labelled[key] = voxel_classes(scene.grid, scan.xyz, object_ids, classes, inputs.grid_coord)
+    return Sample(raw.name, modality, scene, ids, raw.graph, labelled)
 
 
 def synthetic_scene(split: str, index: int, synth_overrides: dict) -> RawScene:
     from graphwrit3r.model.synth import SynthConfig, generate_scene, scene_seed
 
     scene = generate_scene(scene_seed(split, index), SynthConfig(**synth_overrides) if synth_overrides else None)
-    return RawScene(scene.name, scene.graph, scene.point_cloud, scene.gaussians)
+    return RawScene(
+        scene.name, scene.graph, scene.point_cloud, scene.gaussians, scene.point_object_ids, scene.splat_object_ids
+    )
 
 
 def dataset_scenes(directory: str | Path) -> list[Path]:

@@ -55,3 +55,13 @@ def alignment_loss(
 def alignment_alpha(step: int, total_steps: int, alpha: float = 0.25) -> float:
     """α for the first half of training, 0 after (the paper's schedule)."""
     return alpha if step < total_steps // 2 else 0.0
+
+
+def cell_class_loss(logits: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+    """Binary cross-entropy of every (cell, class), summed over classes and averaged over cells.
+
+    Summed over classes so a cell's one rare label (a door among 160 classes) weighs as much as
+    a whole cell would under a softmax, instead of 1/160 of it.
+    """
+    per_entry = F.binary_cross_entropy_with_logits(logits.float(), targets.float(), reduction="none")
+    return per_entry.sum(dim=1).mean()

@@ -23,6 +23,7 @@ from graphwrit3r.model.factory import new_model
 from graphwrit3r.model.memory import release_free_memory
 from graphwrit3r.model.network import GraphWriterModel, alignment_pairs
 from graphwrit3r.model.prompt import PromptBuilder
+from graphwrit3r.model.training.cell_classes import cell_class_targets
 from graphwrit3r.model.training.config import TrainConfig
 from graphwrit3r.model.training.data import (
     RawScene,
@@ -34,7 +35,12 @@ from graphwrit3r.model.training.data import (
     make_sample,
     synthetic_scene,
 )
-from graphwrit3r.model.training.losses import AlignmentWeights, alignment_alpha, alignment_loss
+from graphwrit3r.model.training.losses import (
+    AlignmentWeights,
+    alignment_alpha,
+    alignment_loss,
+    cell_class_loss,
+)
 
 IGNORE = -100
 
@@ -67,6 +73,8 @@ class Trainer:
             self.model, self.tokenizer = new_model(
                 config.model_size, seed=config.seed, max_input_voxels=config.max_input_voxels, **config.model_changes
             )
+        if config.cell_class_weight > 0 and not self.model.config.cell_class_head:
+            raise ValueError("cell_class_weight needs a model with a cell class head (model_changes: cell_class_head)")
         self.model.config.training = _training_record(config, self.model.config.training, resumed=resume)
         self.device = resolve_device(config.device)
         self.model.to(self.device).train()
@@ -108,7 +116,7 @@ class Trainer:
         c = self.model.config
         return make_sample(
             raw, modality, self.tokenizer, c.bins, c.cell_size, self.cfg.max_input_voxels, seed, self.cfg.max_target_tokens,
-            bin_margin=c.bin_origin_margin,
+            bin_margin=c.bin_origin_margin, class_names=c.trained_labels if self.cfg.cell_class_weight > 0 else None,
         )
 
     def make_batch(self, step: int) -> list[Sample]:
@@ -161,8 +169,24 @@ class Trainer:
             losses["total"] = out.loss + alpha * losses["align_total"]
         else:
             losses["total"] = out.loss
+        if self.cfg.cell_class_weight > 0 and (class_terms := self._cell_class_terms(samples, encoded)):
+            losses["cell_class"] = torch.stack(class_terms).mean()
+            losses["total"] = losses["total"] + self.cfg.cell_class_weight * losses["cell_class"]
         losses["target_tokens"] = torch.tensor(float(sum(len(s.target_ids) for s in samples)))
         return losses
+
+    def _cell_class_terms(self, samples: list[Sample], encoded: list) -> list[torch.Tensor]:
+        """The cell class loss of every labelled encoder input of the batch (point and splat separately)."""
+        model: GraphWriterModel = self.model
+        terms = []
+        for sample, enc in zip(samples, encoded, strict=True):
+            for key, cells in (("point", enc.point), ("splat", enc.splat)):
+                if cells is None or key not in sample.voxel_classes:
+                    continue
+                logits = model.cell_class_logits(cells)
+                targets = cell_class_targets(*sample.voxel_classes[key], cells.voxel_cell, *logits.shape)
+                terms.append(cell_class_loss(logits, targets))
+        return terms
 
     # --- evaluation ----------------------------------------------------------------------------
 
@@ -170,8 +194,10 @@ class Trainer:
     def evaluate(self) -> dict[str, float]:
         self.model.eval()
         samples = self.validation_samples()
-        ce = [float(self.batch_loss([s], self.step)["ce"]) for s in samples]
-        metrics = {"val_loss": float(np.mean(ce))}
+        losses = [self.batch_loss([s], self.step) for s in samples]
+        metrics = {"val_loss": float(np.mean([float(x["ce"]) for x in losses]))}
+        if any("cell_class" in x for x in losses):
+            metrics["val_cell_class"] = float(np.mean([float(x["cell_class"]) for x in losses if "cell_class" in x]))
         metrics.update(self._scan_usage(samples))
         metrics.update(self._decode_scores(samples[: self.cfg.eval_decode_scenes]))
         self.model.train()

@@ -6,6 +6,7 @@ from graphwrit3r.model.training.losses import (
     AlignmentWeights,
     alignment_alpha,
     alignment_loss,
+    cell_class_loss,
     cosine_loss,
     info_nce,
     mse_loss,
@@ -47,3 +48,15 @@ def test_alpha_schedule_is_on_for_the_first_half_only():
     assert alignment_alpha(0, 100) == 0.25
     assert alignment_alpha(49, 100) == 0.25
     assert alignment_alpha(50, 100) == 0.0
+
+
+def test_cell_class_loss_sums_classes_and_averages_cells():
+    logits = torch.tensor([[0.0, 2.0], [-1.0, 0.5]])
+    targets = torch.tensor([[1.0, 0.0], [0.0, 1.0]])
+
+    def bce(x: float, y: float) -> float:
+        p = 1 / (1 + math.exp(-x))
+        return -(y * math.log(p) + (1 - y) * math.log(1 - p))
+
+    expected = (bce(0.0, 1) + bce(2.0, 0) + bce(-1.0, 0) + bce(0.5, 1)) / 2
+    assert math.isclose(float(cell_class_loss(logits, targets)), expected, rel_tol=1e-6)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 import torch
 
 from graphwrit3r.model.io.types import GaussianSplat, PointCloud
@@ -137,3 +138,33 @@ def test_model_changes_turn_a_coarse_checkpoint_into_a_fine_token_model_that_lea
     assert second.model.fine_proj.weight.abs().sum() > 0  # the fine features get gradient
     resumed = _trainer(tmp_path / "b", steps=3)  # the saved config keeps the change
     assert resumed.model.config.fine_tokens and resumed.step == 3
+
+
+def test_the_cell_class_loss_trains_a_head_on_the_fine_cells_of_each_modality(tmp_path):
+    first = _trainer(tmp_path / "a", steps=1)
+    first.train()
+    labelled = []
+    for seed in (0, 1):  # every point and splat sample belongs to one of the two objects
+        raw = _scene(seed)
+        ids = np.repeat([0, 1], 600).astype(np.int32)
+        labelled.append(RawScene(raw.name, raw.graph, raw.point_cloud, raw.gaussians, ids, ids))
+    second = _trainer(
+        tmp_path / "b", steps=4, init_from=str(tmp_path / "a" / "run" / "last"), cell_class_weight=1.0,
+        model_changes={"fine_tokens": True, "cell_class_head": True},
+    )
+    second._raw = lambda split, index, modality="both": labelled[index % 2]
+    assert not second.model.cell_class_head.weight.any()
+    sample = second.make_batch(0)[0]
+    assert set(sample.voxel_classes) == {"point", "splat"}
+    labels = second.model.config.trained_labels
+    assert set(sample.voxel_classes["point"][1].tolist()) == {labels.index("floor"), labels.index("table")}
+    second.train()
+    records = [json.loads(line) for line in (tmp_path / "b" / "run" / "metrics.jsonl").read_text().splitlines()]
+    terms = [r["cell_class"] for r in records if "cell_class" in r]
+    assert len(terms) == 4 and terms[-1] < terms[0]
+    assert second.model.cell_class_head.weight.abs().sum() > 0
+
+
+def test_a_cell_class_weight_without_a_head_is_refused(tmp_path):
+    with pytest.raises(ValueError, match="cell class head"):
+        _trainer(tmp_path, steps=1, cell_class_weight=0.5)
