@@ -17,6 +17,7 @@ class EncoderInput:
 
     grid_coord: np.ndarray
     feat: np.ndarray
+    sample_voxel: np.ndarray | None = None  # [S] int64 row of each input sample's voxel, -1 where the budget dropped it
 
 
 @dataclass
@@ -71,7 +72,7 @@ def prepare_scene(
         vox = _budget(voxelize(point_cloud.xyz, np.concatenate([rel, point_cloud.rgb], 1), grid), max_voxels, seed)
         counts["point_cloud"] = len(vox)
         feat = np.asarray(point_features(vox.features[:, :3], vox.features[:, 3:6]), np.float32)
-        point = EncoderInput(grid_coord=vox.coords, feat=feat)
+        point = EncoderInput(grid_coord=vox.coords, feat=feat, sample_voxel=vox.inverse)
     if gaussians is not None:
         raw = np.concatenate(
             [
@@ -87,6 +88,6 @@ def prepare_scene(
         f = vox.features
         quat = f[:, 4:8] / np.clip(np.linalg.norm(f[:, 4:8], axis=1, keepdims=True), 1e-8, None)
         feat = np.asarray(splat_features(f[:, 0:3], f[:, 3], quat, np.exp(f[:, 8:11])), np.float32)
-        splat = EncoderInput(grid_coord=vox.coords, feat=feat)
+        splat = EncoderInput(grid_coord=vox.coords, feat=feat, sample_voxel=vox.inverse)
     bin_origin = tuple(float(o) - bin_margin for o in grid.origin)
     return PreparedScene(grid=grid, point=point, splat=splat, voxel_counts=counts, bin_origin=bin_origin)

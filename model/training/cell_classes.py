@@ -15,7 +15,6 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 
-from graphwrit3r.model.voxelize import GridSpec, cell_keys
 from graphwrit3r.schemas import SceneGraph
 
 
@@ -29,28 +28,24 @@ def object_classes(graph: SceneGraph, class_names: Sequence[str]) -> np.ndarray:
 
 
 def voxel_classes(
-    grid: GridSpec, xyz: np.ndarray, object_ids: np.ndarray, classes: np.ndarray, voxel_coords: np.ndarray
+    sample_voxel: np.ndarray, object_ids: np.ndarray, classes: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Unique (voxel row, class) pairs: the classes of the objects whose samples lie in each kept voxel.
 
-    ``voxel_coords`` are the encoder input's cells (lexicographic order, as voxelization leaves
-    them); samples in voxels the budget dropped, of unknown objects (-1) or of unknown classes
-    are skipped.
+    ``sample_voxel`` is each sample's voxel row as voxelization left it (``EncoderInput.sample_voxel``);
+    samples in voxels the budget dropped (-1), of unknown objects (-1) or of unknown classes are skipped.
     """
     object_ids = np.asarray(object_ids, np.int64)
+    sample_voxel = np.asarray(sample_voxel, np.int64)
     known = (object_ids >= 0) & (object_ids < len(classes))
     sample_class = np.full(len(object_ids), -1, np.int64)
     sample_class[known] = classes[object_ids[known]]
-    keep = sample_class >= 0
-    empty = np.zeros(0, np.int64)
-    if not keep.any() or len(voxel_coords) == 0:
+    keep = (sample_class >= 0) & (sample_voxel >= 0)
+    if not keep.any():
+        empty = np.zeros(0, np.int64)
         return empty, empty
-    keys = cell_keys(grid.to_cells(np.asarray(xyz)[keep]), grid.max_coord)
-    voxel_keys = cell_keys(np.asarray(voxel_coords), grid.max_coord)
-    row = np.searchsorted(voxel_keys, keys).clip(max=len(voxel_keys) - 1)
-    hit = voxel_keys[row] == keys
-    n_classes = max(int(classes.max()) + 1, 1)
-    pairs = np.unique(row[hit] * n_classes + sample_class[keep][hit])
+    n_classes = int(classes.max()) + 1
+    pairs = np.unique(sample_voxel[keep] * n_classes + sample_class[keep])
     return pairs // n_classes, pairs % n_classes
 
 

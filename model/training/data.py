@@ -66,11 +66,9 @@ def make_sample(
     labelled = {}
     if class_names:
         classes = object_classes(raw.graph, class_names)
-        for key, scan, object_ids, inputs in (
-            ("point", pc, raw.point_object_ids, scene.point), ("splat", gs, raw.splat_object_ids, scene.splat)
-        ):
-            if scan is not None and inputs is not None and object_ids is not None and len(object_ids) == len(scan.xyz):
-                labelled[key] = voxel_classes(scene.grid, scan.xyz, object_ids, classes, inputs.grid_coord)
+        for key, object_ids, inputs in (("point", raw.point_object_ids, scene.point), ("splat", raw.splat_object_ids, scene.splat)):
+            if inputs is not None and object_ids is not None and len(object_ids) == len(inputs.sample_voxel):
+                labelled[key] = voxel_classes(inputs.sample_voxel, object_ids, classes)
     return Sample(raw.name, modality, scene, ids, raw.graph, labelled)
 
 

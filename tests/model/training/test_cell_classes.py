@@ -6,7 +6,7 @@ import numpy as np
 import torch
 
 from graphwrit3r.model.training.cell_classes import cell_class_targets, object_classes, voxel_classes
-from graphwrit3r.model.voxelize import GridSpec
+from graphwrit3r.model.voxelize import GridSpec, voxelize
 from graphwrit3r.schemas import SceneGraph, SceneObject
 
 
@@ -28,17 +28,19 @@ def test_voxel_classes_pair_each_kept_voxel_with_the_classes_of_its_samples():
                     [1.6, 0.5, 0.5],  # voxel (1,0,0): a floater (-1)
                     [2.5, 0.5, 0.5],  # voxel (2,0,0): dropped by the budget
                     [0.5, 1.5, 0.5],  # voxel (0,1,0): the unknown label
-                    [0.5, 0.5, 1.5]])  # voxel (0,0,1): wall, twice
-    xyz = np.concatenate([xyz, [[0.6, 0.6, 1.6]]])
+                    [0.5, 0.5, 1.5],  # voxel (0,0,1): wall, twice
+                    [0.6, 0.6, 1.6]])
     ids = np.array([0, 1, 1, -1, 0, 2, 0, 0])
-    kept = np.array([[0, 0, 0], [0, 0, 1], [0, 1, 0], [1, 0, 0]], np.int32)  # lexicographic, (2,0,0) dropped
-    rows, classes = voxel_classes(grid, xyz, ids, np.array([2, 1, -1]), kept)
+    vox = voxelize(xyz, np.zeros((len(xyz), 1), np.float32), grid)
+    kept = [0, 1, 2, 3]  # lexicographic rows (0,0,0) (0,0,1) (0,1,0) (1,0,0); row 4, (2,0,0), is dropped
+    remap = np.full(len(vox), -1)
+    remap[kept] = np.arange(len(kept))
+    rows, classes = voxel_classes(remap[vox.inverse], ids, np.array([2, 1, -1]))
     assert sorted(zip(rows.tolist(), classes.tolist(), strict=True)) == [(0, 1), (0, 2), (1, 2), (3, 1)]
 
 
 def test_voxel_classes_of_a_scan_with_no_known_object_are_empty():
-    grid = GridSpec(origin=(0.0, 0.0, 0.0), cell_size=1.0)
-    rows, classes = voxel_classes(grid, np.zeros((2, 3)), np.array([-1, -1]), np.array([0]), np.zeros((1, 3), np.int32))
+    rows, classes = voxel_classes(np.array([0, 0]), np.array([-1, -1]), np.array([0]))
     assert rows.size == 0 and classes.size == 0
 
 
