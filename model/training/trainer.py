@@ -213,7 +213,9 @@ class Trainer:
         """
         if len(samples) < 2:
             return {}
-        swapped = [replace(s, scene=samples[(i + 1) % len(samples)].scene) for i, s in enumerate(samples)]
+        # The voxel labels belong to the scan, so they travel with it (another room has other voxels).
+        others = [samples[(i + 1) % len(samples)] for i in range(len(samples))]
+        swapped = [replace(s, scene=o.scene, voxel_classes=o.voxel_classes) for s, o in zip(samples, others, strict=True)]
         spreads = []
         for enc in self.model.encode([s.scene for s in samples]):
             projected = self.model.project(enc).float()

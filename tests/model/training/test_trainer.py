@@ -140,19 +140,30 @@ def test_model_changes_turn_a_coarse_checkpoint_into_a_fine_token_model_that_lea
     assert resumed.model.config.fine_tokens and resumed.step == 3
 
 
-def test_the_cell_class_loss_trains_a_head_on_the_fine_cells_of_each_modality(tmp_path):
-    first = _trainer(tmp_path / "a", steps=1)
-    first.train()
-    labelled = []
-    for seed in (0, 1):  # every point and splat sample belongs to one of the two objects
-        raw = _scene(seed)
-        ids = np.repeat([0, 1], 600).astype(np.int32)
-        labelled.append(RawScene(raw.name, raw.graph, raw.point_cloud, raw.gaussians, ids, ids))
-    second = _trainer(
-        tmp_path / "b", steps=4, init_from=str(tmp_path / "a" / "run" / "last"), cell_class_weight=1.0,
-        model_changes={"fine_tokens": True, "cell_class_head": True},
+def _labelled(seed: int, keep: int = 1200) -> RawScene:
+    """``_scene(seed)`` whose samples know their object (the first ``keep`` of them: a smaller scan)."""
+    raw = _scene(seed)
+    ids = np.repeat([0, 1], 600).astype(np.int32)[:keep]
+    cloud = PointCloud(xyz=raw.point_cloud.xyz[:keep], rgb=raw.point_cloud.rgb[:keep])
+    g = raw.gaussians
+    splats = GaussianSplat(xyz=g.xyz[:keep], rgb=g.rgb[:keep], opacity=g.opacity[:keep], scale=g.scale[:keep], quat=g.quat[:keep])
+    return RawScene(raw.name, raw.graph, cloud, splats, ids, ids)
+
+
+def _cell_class_trainer(tmp_path, scenes: list[RawScene], **overrides) -> Trainer:
+    """A fine model with a fresh cell class head (from a 1-step coarse run) that trains on ``scenes``."""
+    _trainer(tmp_path / "a", steps=1).train()
+    trainer = _trainer(
+        tmp_path / "b", init_from=str(tmp_path / "a" / "run" / "last"), cell_class_weight=1.0,
+        model_changes={"fine_tokens": True, "cell_class_head": True}, **overrides,
     )
-    second._raw = lambda split, index, modality="both": labelled[index % 2]
+    trainer._raw = lambda split, index, modality="both": scenes[index % len(scenes)]
+    return trainer
+
+
+def test_the_cell_class_loss_trains_a_head_on_the_fine_cells_of_each_modality(tmp_path):
+    labelled = [_labelled(0), _labelled(1)]
+    second = _cell_class_trainer(tmp_path, labelled, steps=4)
     assert not second.model.cell_class_head.weight.any()
     sample = second.make_batch(0)[0]
     assert set(sample.voxel_classes) == {"point", "splat"}
@@ -163,6 +174,15 @@ def test_the_cell_class_loss_trains_a_head_on_the_fine_cells_of_each_modality(tm
     terms = [r["cell_class"] for r in records if "cell_class" in r]
     assert len(terms) == 4 and terms[-1] < terms[0]
     assert second.model.cell_class_head.weight.abs().sum() > 0
+
+
+def test_evaluation_with_cell_classes_swaps_each_scan_with_its_own_labels(tmp_path):
+    # Rooms of different voxel counts: a room's labels must never index another room's voxels.
+    trainer = _cell_class_trainer(tmp_path, [_labelled(0), _labelled(1, keep=700)], steps=1, eval_scenes=2)
+    samples = trainer.validation_samples()
+    assert len(samples[0].scene.point.grid_coord) > len(samples[1].scene.point.grid_coord)
+    metrics = trainer.evaluate()
+    assert np.isfinite(metrics["val_loss_swapped"]) and np.isfinite(metrics["val_cell_class"])
 
 
 def test_a_cell_class_weight_without_a_head_is_refused(tmp_path):
