@@ -53,6 +53,7 @@ def main() -> None:
     x_fit, y_fit = (np.concatenate([r[k] for r in rows[:36]]) for k in (0, 1))
     x_test, y_test = (np.concatenate([r[k] for r in rows[36:]]) for k in (0, 1))
     mean, std = x_fit.mean(0), x_fit.std(0) + 1e-6
+    head_test = np.concatenate([r[2] for r in rows[36:]]) if rows[0][2] is not None else None
     print(f"{len(y_fit)} fit cells, {len(y_test)} test cells")
     for name in CLASSES:
         k = names.index(name)
@@ -62,9 +63,8 @@ def main() -> None:
         probe = LogisticRegression(max_iter=2000).fit((x_fit - mean) / std, y_fit[:, k])
         ap = average_precision_score(y_test[:, k], probe.predict_proba((x_test - mean) / std)[:, 1])
         line = f"{name:8s} probe AP {ap:.2f}  prior {y_test[:, k].mean():.3f}"
-        if rows[0][2] is not None:
-            head = np.concatenate([r[2] for r in rows[36:]])
-            line += f"  head AP {average_precision_score(y_test[:, k], head[:, k]):.2f}"
+        if head_test is not None:
+            line += f"  head AP {average_precision_score(y_test[:, k], head_test[:, k]):.2f}"
         print(line)
 
 

@@ -214,7 +214,7 @@ class Trainer:
         if len(samples) < 2:
             return {}
         # The voxel labels belong to the scan, so they travel with it (another room has other voxels).
-        others = [samples[(i + 1) % len(samples)] for i in range(len(samples))]
+        others = samples[1:] + samples[:1]
         swapped = [replace(s, scene=o.scene, voxel_classes=o.voxel_classes) for s, o in zip(samples, others, strict=True)]
         spreads = []
         for enc in self.model.encode([s.scene for s in samples]):
