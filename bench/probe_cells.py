@@ -6,7 +6,7 @@ Encodes the point clouds of 48 validation-split rooms, fits one logistic regress
 the fine cells of the first 36 (multi-hot targets from the scan's own per-sample objects, as the
 cell class loss uses) and prints the average precision on the other 12, with the class prior and,
 for a checkpoint with a cell class head, the head's own AP. An analysis script, not a benchmark:
-``make bench`` does not run it. scikit-learn comes with sentence-transformers.
+``make bench`` does not run it. scikit-learn is a dev dependency.
 """
 
 from __future__ import annotations
