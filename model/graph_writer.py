@@ -111,6 +111,7 @@ class GraphWriter:
             max_voxels=self.config.max_input_voxels,
             seed=seed,
             bin_margin=self.config.bin_origin_margin,
+            framing=self.config.framing,
         )
         scene.alignment = alignment
         return scene

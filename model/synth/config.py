@@ -67,6 +67,8 @@ class SynthConfig:
     max_relations_per_subject: int = 3
     # placement effort (bounded rejection sampling)
     placement_tries: int = 25
+    # scan imperfections (scan_artifacts.py): 0 keeps scans clean; 1 draws the training distribution
+    scan_artifact_strength: float = 0.0
 
     def __post_init__(self) -> None:
         if not 1 <= self.min_objects <= self.max_objects:
@@ -93,7 +95,7 @@ class SynthConfig:
         if not 0 < self.min_points <= self.max_points or not 0 < self.min_splats <= self.max_splats:
             raise SynthConfigError("need 0 < min <= max for point and splat counts")
         for name in ("l_shape_probability", "rotate_probability", "ceiling_probability",
-                     "density_variation", "floater_fraction", "blur_fraction"):
+                     "density_variation", "floater_fraction", "blur_fraction", "scan_artifact_strength"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise SynthConfigError(f"{name} must be in [0, 1]")
         if not (self.make_point_cloud or self.make_gaussians):

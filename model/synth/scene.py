@@ -25,12 +25,14 @@ from .ordering import canonical_order
 from .pointcloud import make_point_cloud, scan_density
 from .relations import scene_relationships
 from .room import draw_shape
+from .scan_artifacts import apply_artifacts, random_artifacts
 from .splats import make_gaussians
 from .splits import scene_name, scene_seed
 from .surface import part_arrays, sample_surfaces
 from .world import WorldObject, room_frame, to_world, world_edges
 
 GENERATOR_VERSION = "2"  # 2: floaters hang near surfaces instead of filling the world-axis box
+ARTIFACT_STREAM = 3  # scan imperfections draw from their own stream, so the clean scene stays the same
 _EPOCH = datetime(2026, 1, 1, tzinfo=UTC)  # fixed so graphs are byte-identical per seed
 
 
@@ -43,7 +45,7 @@ class SyntheticScene:
     graph: SceneGraph
     point_cloud: PointCloud | None  # None only when the config turns it off
     gaussians: GaussianSplat | None
-    objects: list[WorldObject]  # same order as graph.objects; with the true part boxes
+    objects: list[WorldObject]  # same order as graph.objects; true part boxes (before any scan artifact offset)
     point_object_ids: np.ndarray  # [N] int32, object id of each point
     splat_object_ids: np.ndarray  # [M] int32, object id of each splat, -1 for floaters
 
@@ -93,8 +95,12 @@ def generate_scene(seed: int, config: SynthConfig | None = None) -> SyntheticSce
         objects=[_scene_object(i, o) for i, o in enumerate(objects)],
         relationships=[Relationship(subject=e.subject, predicate=e.predicate, object=e.object) for e in relations],
     )
-    return SyntheticScene(name, seed, graph, cloud, splats, objects, point_ids.astype(np.int32),
-                          splat_ids.astype(np.int32))
+    scene = SyntheticScene(name, seed, graph, cloud, splats, objects, point_ids.astype(np.int32),
+                           splat_ids.astype(np.int32))
+    if cfg.scan_artifact_strength > 0:
+        artifact_rng = np.random.default_rng([seed, ARTIFACT_STREAM])
+        scene = apply_artifacts(scene, random_artifacts(artifact_rng, cfg.scan_artifact_strength), artifact_rng)
+    return scene
 
 
 def stream_scenes(split: str, start: int = 0, config: SynthConfig | None = None) -> Iterator[SyntheticScene]:

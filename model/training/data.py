@@ -53,14 +53,15 @@ def choose_modality(rng: np.random.Generator, p_drop_points: float, p_drop_splat
 
 def make_sample(
     raw: RawScene, modality: str, tokenizer, bins: BinRanges, cell_size: float, max_voxels: int, seed: int, max_tokens: int,
-    bin_margin: float = 0.0, class_names: Sequence[str] | None = None,
+    bin_margin: float = 0.0, class_names: Sequence[str] | None = None, framing: str = "robust",
 ) -> Sample:
     """``class_names``: also label the voxels with the classes of the objects in them (when the scan knows them)."""
     pc = raw.point_cloud if modality in ("pcd", "both") else None
     gs = raw.gaussians if modality in ("3dgs", "both") else None
     if pc is None and gs is None:
         pc, gs = raw.point_cloud, raw.gaussians
-    scene = prepare_scene(pc, gs, cell_size=cell_size, max_voxels=max_voxels, seed=seed, bin_margin=bin_margin)
+    scene = prepare_scene(pc, gs, cell_size=cell_size, max_voxels=max_voxels, seed=seed, bin_margin=bin_margin,
+                          framing=framing)
     text = binned_to_text(graph_to_binned(raw.graph, scene.bin_origin, bins))
     ids = tokenizer.encode(text, add_special_tokens=False)[: max_tokens - 1] + [tokenizer.eos_token_id]
     labelled = {}

@@ -117,6 +117,7 @@ class Trainer:
         return make_sample(
             raw, modality, self.tokenizer, c.bins, c.cell_size, self.cfg.max_input_voxels, seed, self.cfg.max_target_tokens,
             bin_margin=c.bin_origin_margin, class_names=c.trained_labels if self.cfg.cell_class_weight > 0 else None,
+            framing=c.framing,
         )
 
     def make_batch(self, step: int) -> list[Sample]:
