@@ -2,7 +2,9 @@
 
 The baseline, measured in the same run, is a fixed numpy workload (``numpy_reference``:
 sin/cos and gathers over 1M float64 values), so the ratios stay comparable on loaded or
-different machines. Run: ``OMP_NUM_THREADS=1 python bench/bench_synth.py [--scenes 20]``.
+different machines. The same seeds are then generated with the v3 preset
+(``SynthConfig.preset("v3")``), so the v3/v2 time ratio comes from one run.
+Run: ``OMP_NUM_THREADS=1 python bench/bench_synth.py [--scenes 20]``.
 """
 
 from __future__ import annotations
@@ -72,6 +74,21 @@ def _stage_times(seeds: list[int], cfg: SynthConfig) -> dict[str, float]:
     return {k: statistics.median(v) for k, v in spent.items()}
 
 
+def _v3_against_v2(seeds: list[int]) -> dict[str, float]:
+    """Median wall and CPU ms per scene, v2 defaults and the v3 preset interleaved seed by seed (same load)."""
+    times: dict[str, list[float]] = {"v2": [], "v3": [], "v2_cpu": [], "v3_cpu": []}
+    for s in seeds:
+        for name in ("v2", "v3"):
+            cfg = SynthConfig.preset(name)
+            t, c = time.perf_counter(), time.process_time()
+            generate_scene(s, cfg)
+            times[name].append((time.perf_counter() - t) * 1000)
+            times[f"{name}_cpu"].append((time.process_time() - c) * 1000)
+    med = {k: statistics.median(v) for k, v in times.items()}
+    return {"v2_ms": med["v2"], "v3_ms": med["v3"], "ratio": med["v3"] / med["v2"], "v2_cpu_ms": med["v2_cpu"],
+            "v3_cpu_ms": med["v3_cpu"], "cpu_ratio": med["v3_cpu"] / med["v2_cpu"]}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenes", type=int, default=20)
@@ -110,6 +127,9 @@ def main() -> None:
           f"{median_cpu:.1f} ms ({median_cpu / reference_cpu:.2f} x baseline)")
     print(f"objects {min(objects)}-{max(objects)} (median {statistics.median(objects)}), relationships "
           f"{min(relations)}-{max(relations)}, points {min(points)}-{max(points)}, splats {min(splats)}-{max(splats)}")
+    v3 = _v3_against_v2(seeds)
+    print(f"v3 preset on the same seeds: median {v3['v3_ms']:.1f} ms vs v2 {v3['v2_ms']:.1f} ms "
+          f"({v3['ratio']:.2f} x), CPU {v3['v3_cpu_ms']:.1f} vs {v3['v2_cpu_ms']:.1f} ms ({v3['cpu_ratio']:.2f} x)")
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps({
         "machine": platform.processor() or platform.machine(), "threads": os.environ.get("OMP_NUM_THREADS"),
@@ -117,7 +137,7 @@ def main() -> None:
         "generate_scene_ms": {"median": median, "p90": float(np.percentile(per_scene, 90)), "all": per_scene},
         "ratio_to_baseline": median / reference, "stages_ms": stages,
         "cpu_ms": {"baseline": reference_cpu, "generate_scene_median": median_cpu, "all": per_scene_cpu},
-        "objects": objects, "relationships": relations, "points": points, "splats": splats,
+        "objects": objects, "relationships": relations, "points": points, "splats": splats, "v3_vs_v2": v3,
     }, indent=1) + "\n")
     print(f"wrote {RESULTS}")
 

@@ -4,11 +4,11 @@ The bundled model trains on an endless stream of these scenes (one per step), so
 is fast (tens of milliseconds on one core), deterministic per seed, and split by seed range.
 """
 
-from graphwrit3r.model.synth.config import SynthConfig, SynthConfigError
+from graphwrit3r.model.synth.config import GENERATOR_PRESETS, SynthConfig, SynthConfigError
 from graphwrit3r.model.synth.scene import SyntheticScene, generate_scene, stream_scenes
 from graphwrit3r.model.synth.splits import SPLITS, scene_name, scene_seed, split_of_seed
 
 __all__ = [
-    "SPLITS", "SynthConfig", "SynthConfigError", "SyntheticScene", "generate_scene", "scene_name", "scene_seed",
+    "GENERATOR_PRESETS", "SPLITS", "SynthConfig", "SynthConfigError", "SyntheticScene", "generate_scene", "scene_name", "scene_seed",
     "split_of_seed", "stream_scenes",
 ]

@@ -37,6 +37,7 @@ ON_DESK = ("monitor", "laptop", "book_lying", "cup", "table_lamp", "bottle", "bo
 ON_NIGHTSTAND = ("table_lamp", "book_lying", "cup", "bottle", "plant_small")
 ON_CABINET = ("vase", "plant_small", "box", "book_lying", "bottle", "table_lamp")
 IN_SHELF = ("book_standing", "book_standing", "book_standing", "box", "vase", "plant_small")
+ON_SHELF_MIXED = ("box", "vase", "plant_small", "bottle", "book_lying", "cup", "book_standing")  # v3 shelf boards
 
 
 def book_lying(rng: Rng) -> Template:

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from graphwrit3r.model.io.ply_write import write_gaussians_ply, write_point_cloud_ply
 
+from .config import GENERATOR_PRESETS, SynthConfig
 from .scene import SyntheticScene, generate_scene
 from .splits import SPLIT_SIZE, SPLITS, scene_seed
 
@@ -39,6 +40,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, required=True, help="output directory (created if missing)")
     parser.add_argument("--start", type=int, default=0, help="index of the first scene within the split")
     parser.add_argument("--quiet", action="store_true", help="do not print one line per scene")
+    parser.add_argument("--preset", choices=sorted(GENERATOR_PRESETS), default="v2",
+                        help="generator preset (v2: the default scenes; v3: model/synth/README.md)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -54,8 +57,9 @@ def run(args: argparse.Namespace) -> int:
     except OSError as exc:
         print(f"graphwrit3r synth: cannot create {out}: {exc}", file=sys.stderr)
         return 2
+    config = SynthConfig.preset(args.preset)
     for index in range(args.start, args.start + args.count):
-        scene = generate_scene(scene_seed(args.split, index))
+        scene = generate_scene(scene_seed(args.split, index), config)
         try:
             write_scene(scene, out)
         except OSError as exc:

@@ -6,13 +6,17 @@ can change them without touching the generator (and so bad values fail fast, in 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 MIN_MAX_OBJECTS = 9  # the largest shell: floor, ceiling, six walls, one door
 MAX_EXTENT_XY = 32.0  # the model's position bins span 0-32 m
 MAX_HOLES = 10_000
 MAX_PLACEMENT_TRIES = 1_000  # bounds the time a cramped room can take
 MAX_SAMPLES = 2_000_000  # per modality: bounds memory (about 100 bytes per sample while generating)
+MAX_SIZE_SPREAD = 1.0  # a factor of at most 2 either way per axis
+FURNITURE_SCALE_RANGE = (0.25, 4.0)
+MAX_CLUTTER = 200
+STYLE_FAMILIES = ("train", "heldout")
 
 
 class SynthConfigError(ValueError):
@@ -67,8 +71,18 @@ class SynthConfig:
     max_relations_per_subject: int = 3
     # placement effort (bounded rejection sampling)
     placement_tries: int = 25
+    # generator v3 content (README.md, "Generator v3"); the defaults reproduce the v2 scenes byte for byte
+    size_spread: float = 0.0  # per-axis log-uniform factor in [1/(1+s), 1+s] around each class's anchor size
+    furniture_scale: float = 1.0  # fixed factor on every piece of furniture and its small objects
+    off_axis_probability: float = 0.0  # share of free-standing furniture turned to a random yaw
+    free_standing_range: tuple[int, int] = (0, 0)  # extra pieces standing free on the floor (not at a wall)
+    clutter_count_range: tuple[int, int] = (0, 0)  # unlabelled clutter items (not in the graph, object id -1)
+    shelf_variety: float = 0.0  # probability that a shelf board holds mixed things or nothing instead of books
 
     def __post_init__(self) -> None:
+        for f in fields(self):  # JSON gives lists: store tuples so equal configs compare equal
+            if isinstance(getattr(self, f.name), list):
+                object.__setattr__(self, f.name, tuple(getattr(self, f.name)))
         if not 1 <= self.min_objects <= self.max_objects:
             raise SynthConfigError("need 1 <= min_objects <= max_objects")
         if self.max_objects < MIN_MAX_OBJECTS:
@@ -102,3 +116,47 @@ class SynthConfig:
             raise SynthConfigError("densities must be positive")
         if self.depth_noise_m < 0 or self.contact_margin_m < 0:
             raise SynthConfigError("noise and margins must be >= 0")
+        self._check_v3()
+
+    def _check_v3(self) -> None:
+        if not 0.0 <= self.size_spread <= MAX_SIZE_SPREAD:
+            raise SynthConfigError(f"size_spread must be in [0, {MAX_SIZE_SPREAD}]")
+        lo, hi = FURNITURE_SCALE_RANGE
+        if not lo <= self.furniture_scale <= hi:
+            raise SynthConfigError(f"furniture_scale must be in [{lo}, {hi}]")
+        for name in ("off_axis_probability", "shelf_variety"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise SynthConfigError(f"{name} must be in [0, 1]")
+        for name in ("clutter_count_range", "free_standing_range"):
+            r = getattr(self, name)
+            if len(r) != 2 or not 0 <= r[0] <= r[1] <= MAX_CLUTTER:
+                raise SynthConfigError(f"{name} must be two increasing counts within 0..{MAX_CLUTTER}")
+
+    @property
+    def generator_version(self) -> str:
+        """"3" once any v3 setting is on, else "2" (recorded in the graphs and the training provenance)."""
+        v2 = SynthConfig.__dataclass_fields__
+        return "3" if any(getattr(self, name) != v2[name].default for name in V3_FIELDS) else "2"
+
+    @classmethod
+    def preset(cls, name: str, **overrides) -> SynthConfig:
+        """A named generator preset (``GENERATOR_PRESETS``) with ``overrides`` on top."""
+        if name not in GENERATOR_PRESETS:
+            raise SynthConfigError(f"unknown generator preset {name!r}; known: {sorted(GENERATOR_PRESETS)}")
+        return cls(**(GENERATOR_PRESETS[name] | overrides))
+
+
+V3_FIELDS = ("size_spread", "furniture_scale", "off_axis_probability", "free_standing_range", "clutter_count_range",
+             "shelf_variety")
+
+# Keyword overrides of SynthConfig, plain JSON values so a training config's "synth" block can hold them.
+GENERATOR_PRESETS: dict[str, dict] = {
+    "v2": {},
+    "v3": {
+        "size_spread": 0.35,
+        "off_axis_probability": 0.3,
+        "free_standing_range": [0, 2],
+        "clutter_count_range": [2, 8],
+        "shelf_variety": 0.5,
+    },
+}

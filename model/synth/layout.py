@@ -1,31 +1,37 @@
 """Furnishing a room: doors, windows, curtains, furniture groups, pictures and small objects.
 
-Placement is bounded rejection sampling in the room frame, where every object is axis-aligned
-(yaw a multiple of pi/2), so collisions are plain AABB tests against one numpy array. The
+Placement is bounded rejection sampling in the room frame, where collisions are plain AABB
+tests against one numpy array (the AABB of a turned footprint for the few free-standing pieces
+that generator v3 turns off the room axes; everything else has a yaw multiple of pi/2). The
 number of objects follows a per-scene budget (the structure plus 5-18, clipped to
 ``min_objects``..``max_objects``): structure first, then doors and windows, furniture, wall
-decorations, and small objects to fill up.
+decorations, and small objects to fill up. Generator v3 (see :mod:`config`) adds per-object
+sizes (:mod:`sizes`), free-standing pieces at random yaws, shelves with mixed or no contents
+and unlabelled clutter (:mod:`clutter`), each behind a config field whose default draws nothing.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from . import catalog
+from . import catalog, clutter
 from .config import SynthConfig
 from .parts import Kind, Surface, Template
 from .room import RoomShape, WallEdge, ceiling_template, floor_template, wall_templates
+from .sizes import resized, size_factors
 
 HALF_PI = math.pi / 2
 CLEARANCE = 0.03  # free gap kept between furniture pieces
+CLUTTER_OWNER = -2  # obstacle owner of clutter (no object index)
 
 
 @dataclass
 class Placed:
-    """A template put in the room frame: base-centre position and yaw (a multiple of pi/2)."""
+    """A template put in the room frame: base-centre position and yaw (a multiple of pi/2 but for
+    free-standing v3 pieces)."""
 
     template: Template
     kind: Kind
@@ -41,12 +47,18 @@ class RoomLayout:
     objects: list[Placed] = field(default_factory=list)
     wall_indices: list[int] = field(default_factory=list)
     floor_index: int = 0
+    clutter: list[Placed] = field(default_factory=list)  # sampled, never in the graph
 
 
 def room_aabb(template: Template, position: np.ndarray, yaw: float) -> np.ndarray:
-    """[xmin, ymin, zmin, xmax, ymax, zmax] of a placed template (room frame; yaw multiple of pi/2)."""
+    """[xmin, ymin, zmin, xmax, ymax, zmax] of a placed template (room frame): the AABB of its
+    turned footprint (exact for a yaw multiple of pi/2)."""
     sx, sy, sz = template.size
-    if round(yaw / HALF_PI) % 2:
+    quarter = yaw / HALF_PI
+    if abs(quarter - round(quarter)) > 1e-9:
+        c, s = abs(math.cos(yaw)), abs(math.sin(yaw))
+        sx, sy = c * sx + s * sy, s * sx + c * sy
+    elif round(quarter) % 2:
         sx, sy = sy, sx
     return np.array([position[0] - sx / 2, position[1] - sy / 2, position[2],
                      position[0] + sx / 2, position[1] + sy / 2, position[2] + sz])
@@ -98,6 +110,34 @@ class _Furnisher:
 
     def room_left(self, n: int = 1) -> bool:
         return self.count + n <= self.budget
+
+    # -- templates (v3 sizes and shelf contents; with the v2 defaults they are the builders' own)
+    def sized(self, template: Template) -> Template:
+        cfg = self.cfg
+        if cfg.size_spread == 0 and cfg.furniture_scale == 1.0:
+            return template
+        return resized(template, size_factors(self.rng, template, cfg.size_spread, cfg.furniture_scale))
+
+    def furniture(self, name: str) -> Template:
+        template = catalog.FURNITURE_BUILDERS[name](self.rng)
+        if name == "bookshelf" and self.cfg.shelf_variety > 0:
+            template = self._vary_shelf(template)
+        return self.sized(template)
+
+    def _vary_shelf(self, template: Template) -> Template:
+        """Each board keeps its books, or holds a mix of things, or stays empty."""
+        boards = []
+        for surface in template.surfaces:
+            if self.rng.random() >= self.cfg.shelf_variety:
+                boards.append(surface)
+            elif self.rng.random() < 0.6:
+                boards.append(replace(surface, accepts=catalog.ON_SHELF_MIXED))
+        return replace(template, surfaces=tuple(boards))
+
+    def off_axis(self) -> bool:
+        """Whether the next free-standing piece is turned off the room axes (v3; no draw in v2)."""
+        p = self.cfg.off_axis_probability
+        return p > 0 and bool(self.rng.random() < p)
 
     def _add(self, placed: Placed, aabb: np.ndarray | None = None) -> int:
         self.layout.objects.append(placed)
@@ -235,7 +275,7 @@ class _Furnisher:
                          template: Template | None = None) -> int | None:
         """A piece of furniture with its back to a wall, facing into the room."""
         for _ in range(self.cfg.placement_tries if self.room_left() else 0):
-            t = template or catalog.FURNITURE_BUILDERS[name](self.rng)
+            t = template or self.furniture(name)
             w = int(self.rng.integers(len(self.edges))) if wall is None else wall
             a = self._random_along(w, t.size[0], 0.02) if along is None else along
             if a is None:
@@ -263,12 +303,27 @@ class _Furnisher:
         """Furniture in front of ``anchor`` (a chair at a desk, a coffee table before a sofa)."""
         base = self.layout.objects[anchor]
         for _ in range(max(3, self.cfg.placement_tries // 5)):
-            t = catalog.FURNITURE_BUILDERS[name](self.rng)
+            t = self.furniture(name)
             dist = base.template.size[1] / 2 + float(self.rng.uniform(*gap)) + t.size[1] / 2
             shift = float(self.rng.uniform(-0.15, 0.15)) * base.template.size[0]
-            center = _local_to_room(base, np.array([shift, dist, 0.0]))
             yaw = base.yaw + (math.pi if facing else 0.0)
+            if self.off_axis():  # a chair pulled out askew, a coffee table at an angle
+                turn = float(self.rng.uniform(0.15, 0.8)) * (1 if self.rng.random() < 0.5 else -1)
+                yaw += turn
+                dist += 0.5 * abs(math.sin(turn)) * max(t.size[0], t.size[1])
+            center = _local_to_room(base, np.array([shift, dist, 0.0]))
             idx = self.add_free(t, center[:2], yaw)
+            if idx is not None:
+                return idx
+        return None
+
+    def add_free_standing(self, name: str) -> int | None:
+        """A piece standing free on the floor (an armchair in the room, a plant, a bin), maybe turned."""
+        for _ in range(self.cfg.placement_tries if self.room_left() else 0):
+            t = self.furniture(name)
+            yaw = float(self.rng.uniform(-math.pi, math.pi)) if self.off_axis() else HALF_PI * int(self.rng.integers(4))
+            xy = np.array([self.rng.uniform(0, self.shape.width), self.rng.uniform(0, self.shape.depth)])
+            idx = self.add_free(t, xy, yaw, margin=0.1)
             if idx is not None:
                 return idx
         return None
@@ -276,8 +331,10 @@ class _Furnisher:
     def add_table_group(self) -> None:
         """A dining table somewhere on the floor with chairs around it, all facing the table."""
         for _ in range(self.cfg.placement_tries if self.room_left() else 0):
-            t = catalog.table(self.rng)
+            t = self.sized(catalog.table(self.rng))
             yaw = HALF_PI * int(self.rng.integers(2))
+            if self.off_axis():
+                yaw = float(self.rng.uniform(-math.pi / 2, math.pi / 2))
             x = float(self.rng.uniform(0, self.shape.width))
             y = float(self.rng.uniform(0, self.shape.depth))
             probe = room_aabb(t, np.array([x, y, 0.0]), yaw)
@@ -306,10 +363,12 @@ class _Furnisher:
         for edge_point, outward, yaw in slots[:wanted]:
             if not self.room_left():
                 return
-            chair = catalog.chair(self.rng)
+            chair = self.sized(catalog.chair(self.rng))
             dist = float(self.rng.uniform(0.05, 0.25)) + chair.size[1] / 2
             local = np.array([edge_point[0] + outward[0] * dist, edge_point[1] + outward[1] * dist, 0.0])
             center = _local_to_room(table, local)
+            if self.off_axis():
+                yaw += float(self.rng.uniform(-0.5, 0.5))
             self.add_free(chair, center[:2], yaw)
 
     def add_beside(self, anchor: int, name: str) -> None:
@@ -323,7 +382,7 @@ class _Furnisher:
         for side in (-1, 1):
             if not self.room_left():
                 return
-            t = catalog.FURNITURE_BUILDERS[name](self.rng)
+            t = self.furniture(name)
             a = along + side * (base.template.size[0] / 2 + float(self.rng.uniform(0.04, 0.1)) + t.size[0] / 2)
             self.add_against_wall(name, wall=wall, along=a, template=t)
 
@@ -335,6 +394,52 @@ class _Furnisher:
                 if 0 <= offset < p.template.size[1] / 2 + 0.06 and 0 <= along <= edge.length:
                     return i
         return None
+
+    # -- clutter (not in the graph, not counted in the budget)
+    def add_clutter(self, count: int) -> None:
+        """Unlabelled things on the floor and on furniture tops and shelves, clear of everything else."""
+        surfaces = [(i, s) for i, p in enumerate(self.layout.objects) if p.kind == Kind.FURNITURE
+                    for s in p.template.surfaces]
+        for _ in range(count):
+            for _ in range(max(3, self.cfg.placement_tries // 5)):
+                if surfaces and self.rng.random() < 0.4:
+                    parent, surface = surfaces[int(self.rng.integers(len(surfaces)))]
+                    placed = self._clutter_on(parent, surface)
+                else:
+                    placed = self._clutter_on_floor()
+                if placed:
+                    break
+
+    def _clutter_on_floor(self) -> bool:
+        t = clutter.floor_item(self.rng)
+        yaw = float(self.rng.uniform(-math.pi, math.pi))
+        pos = np.array([self.rng.uniform(0, self.shape.width), self.rng.uniform(0, self.shape.depth), self.shape.floor_top])
+        aabb = room_aabb(t, pos, yaw)
+        if not self.shape.contains_rect(aabb[0], aabb[1], aabb[3], aabb[4], 0.02) or not self.obstacles.free(aabb, 0.02):
+            return False
+        self._add_clutter(Placed(t, Kind.FURNITURE, pos, yaw, parent=self.layout.floor_index), aabb)
+        return True
+
+    def _clutter_on(self, parent: int, surface: Surface) -> bool:
+        t = clutter.surface_item(self.rng)
+        turn = float(self.rng.uniform(-math.pi, math.pi))
+        extent = room_aabb(t, np.zeros(3), turn)  # footprint in the parent's frame
+        ex, ey, sz = extent[3] - extent[0], extent[4] - extent[1], extent[5] - extent[2]
+        if ex > surface.x1 - surface.x0 or ey > surface.y1 - surface.y0 or sz > surface.clearance:
+            return False
+        x = float(self.rng.uniform(surface.x0 + ex / 2, surface.x1 - ex / 2))
+        y = float(self.rng.uniform(surface.y0 + ey / 2, surface.y1 - ey / 2))
+        base = self.layout.objects[parent]
+        pos = _local_to_room(base, np.array([x, y, surface.z]))
+        aabb = room_aabb(t, pos, base.yaw + turn)
+        if not self.obstacles.free(aabb, 0.0, ignore=parent):
+            return False
+        self._add_clutter(Placed(t, Kind.SMALL, pos, base.yaw + turn, parent=parent), aabb)
+        return True
+
+    def _add_clutter(self, placed: Placed, aabb: np.ndarray) -> None:
+        self.layout.clutter.append(placed)
+        self.obstacles.add(aabb, CLUTTER_OWNER)
 
     # -- small objects
     def add_small_objects(self) -> None:
@@ -354,7 +459,7 @@ class _Furnisher:
         if not self.room_left():
             return False
         name = surface.accepts[int(self.rng.integers(len(surface.accepts)))]
-        t = catalog.SMALL_BUILDERS[name](self.rng)
+        t = self.sized(catalog.SMALL_BUILDERS[name](self.rng))
         sx, sy, sz = t.size
         if sx > surface.x1 - surface.x0 or sy > surface.y1 - surface.y0 or sz > surface.clearance:
             return False
@@ -378,6 +483,7 @@ ROOM_TYPES: tuple[str, ...] = ("bedroom", "living room", "office", "dining room"
 FURNITURE_RESERVE = 3  # budget kept free of windows and curtains, for furniture
 MIN_FURNITURE = 3
 FILLERS: tuple[str, ...] = ("cabinet", "bookshelf", "floor_plant", "trash_can", "armchair", "floor_lamp")
+FREE_STANDING: tuple[str, ...] = ("armchair", "floor_plant", "stool", "trash_can", "floor_lamp", "chair")
 
 
 def _furnish_bedroom(f: _Furnisher) -> None:
@@ -442,6 +548,10 @@ def furnish_room(rng: np.random.Generator, cfg: SynthConfig, shape: RoomShape) -
         if win is not None and rng.random() < 0.4 and f.room_left(2 + FURNITURE_RESERVE):
             f.add_curtains(win)
     _FURNISH[ROOM_TYPES[int(rng.integers(len(ROOM_TYPES)))]](f)
+    if cfg.free_standing_range[1] > 0:
+        for _ in range(int(rng.integers(cfg.free_standing_range[0], cfg.free_standing_range[1] + 1))):
+            if f.room_left(2):
+                f.add_free_standing(FREE_STANDING[int(rng.integers(len(FREE_STANDING)))])
     for _ in range(6):  # a room program can fail in a cramped room: top up with simple pieces
         if f.furniture_count() >= MIN_FURNITURE or not f.room_left(2):
             break
@@ -456,4 +566,6 @@ def furnish_room(rng: np.random.Generator, cfg: SynthConfig, shape: RoomShape) -
         f.add_small_objects()
         if f.count == before:
             break
+    if cfg.clutter_count_range[1] > 0:
+        f.add_clutter(int(rng.integers(cfg.clutter_count_range[0], cfg.clutter_count_range[1] + 1)))
     return f.layout

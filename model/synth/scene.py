@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from datetime import UTC, datetime
 
 import numpy as np
@@ -28,9 +28,12 @@ from .room import draw_shape
 from .splats import make_gaussians
 from .splits import scene_name, scene_seed
 from .surface import part_arrays, sample_surfaces
-from .world import WorldObject, room_frame, to_world, world_edges
+from .world import WorldObject, clutter_to_world, room_frame, to_world, world_edges
 
-GENERATOR_VERSION = "2"  # 2: floaters hang near surfaces instead of filling the world-axis box
+# 2: floaters hang near surfaces instead of filling the world-axis box. 3: v3 content (SynthConfig's
+# v3 fields, GENERATOR_PRESETS["v3"]); a scene records SynthConfig.generator_version, "2" by default
+GENERATOR_VERSION = "2"
+GENERATOR_VERSIONS = ("2", "3")
 _EPOCH = datetime(2026, 1, 1, tzinfo=UTC)  # fixed so graphs are byte-identical per seed
 
 
@@ -45,7 +48,8 @@ class SyntheticScene:
     gaussians: GaussianSplat | None
     objects: list[WorldObject]  # same order as graph.objects; with the true part boxes
     point_object_ids: np.ndarray  # [N] int32, object id of each point
-    splat_object_ids: np.ndarray  # [M] int32, object id of each splat, -1 for floaters
+    splat_object_ids: np.ndarray  # [M] int32, object id of each splat, -1 for floaters and clutter
+    clutter: list[WorldObject] = field(default_factory=list)  # sampled (object id -1), not in the graph
 
 
 def _round(v: float) -> float:
@@ -74,7 +78,9 @@ def generate_scene(seed: int, config: SynthConfig | None = None) -> SyntheticSce
     objects = [replace(objects[old], parent=None if objects[old].parent is None else new_id[objects[old].parent])
                for old in order]
     relations = scene_relationships(objects, cfg)
-    parts = part_arrays(objects)
+    clutter = clutter_to_world(layout, frame)
+    parts = part_arrays(objects + clutter)
+    parts.object_id[parts.object_id >= len(objects)] = -1  # clutter: sampled, never labelled
     brightness = float(rng.uniform(0.85, 1.1))
     cloud_per_m2 = scan_density(parts, cfg.points_per_m2, cfg.min_points, cfg.max_points,
                                 1.0 - cfg.density_variation / 2) if cfg.make_point_cloud else 0.0
@@ -89,12 +95,12 @@ def generate_scene(seed: int, config: SynthConfig | None = None) -> SyntheticSce
     splats, splat_ids = make_gaussians(samples.subset(np.nonzero(~to_cloud)[0]), splat_per_m2, cfg, rng, brightness) \
         if cfg.make_gaussians else (None, np.zeros(0, np.int32))
     graph = SceneGraph(
-        id=name, created_at=_EPOCH, model=ModelInfo(name="synth", version=GENERATOR_VERSION),
+        id=name, created_at=_EPOCH, model=ModelInfo(name="synth", version=cfg.generator_version),
         objects=[_scene_object(i, o) for i, o in enumerate(objects)],
         relationships=[Relationship(subject=e.subject, predicate=e.predicate, object=e.object) for e in relations],
     )
     return SyntheticScene(name, seed, graph, cloud, splats, objects, point_ids.astype(np.int32),
-                          splat_ids.astype(np.int32))
+                          splat_ids.astype(np.int32), clutter)
 
 
 def stream_scenes(split: str, start: int = 0, config: SynthConfig | None = None) -> Iterator[SyntheticScene]:

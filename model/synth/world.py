@@ -8,7 +8,7 @@ object's symmetry (see :func:`geometry.canonical_yaw`), so it is predictable fro
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -56,6 +56,11 @@ def room_frame(layout: RoomLayout, room_yaw: float, thickness: float, margin: fl
 
 def to_world(layout: RoomLayout, frame: RoomFrame) -> list[WorldObject]:
     return [_world_object(p, frame) for p in layout.objects]
+
+
+def clutter_to_world(layout: RoomLayout, frame: RoomFrame) -> list[WorldObject]:
+    """The layout's unlabelled clutter in the world frame (no parent: it is in no graph)."""
+    return [replace(_world_object(p, frame), parent=None) for p in layout.clutter]
 
 
 def _world_object(p: Placed, frame: RoomFrame) -> WorldObject:

@@ -5,7 +5,7 @@ import numpy as np
 from graphwrit3r.cli import main
 from graphwrit3r.model.io import read_scan
 from graphwrit3r.model.io.types import GaussianSplat, PointCloud
-from graphwrit3r.model.synth import generate_scene, scene_seed
+from graphwrit3r.model.synth import SynthConfig, generate_scene, scene_seed
 from graphwrit3r.schemas.graph import SceneGraph
 
 
@@ -31,3 +31,10 @@ def test_synth_cli_rejects_bad_counts(tmp_path, capsys):
     assert main(["synth", "--split", "val", "--count", "0", "--out", str(tmp_path)]) == 2
     assert "--count" in capsys.readouterr().err
     assert main(["synth", "--split", "val", "--count", "1", "--start", "-3", "--out", str(tmp_path)]) == 2
+
+
+def test_synth_cli_writes_v3_scenes_with_their_version(tmp_path):
+    assert main(["synth", "--split", "test", "--count", "1", "--preset", "v3", "--out", str(tmp_path), "--quiet"]) == 0
+    graph = SceneGraph.model_validate(json.loads((tmp_path / "synth-test-000000.graph.json").read_text()))
+    assert graph.model.version == "3"
+    assert graph == generate_scene(scene_seed("test", 0), SynthConfig.preset("v3")).graph
