@@ -17,6 +17,8 @@ MAX_SIZE_SPREAD = 1.0  # a factor of at most 2 either way per axis
 FURNITURE_SCALE_RANGE = (0.25, 4.0)
 MAX_CLUTTER = 200
 STYLE_FAMILIES = ("train", "heldout")
+V2_ROOM_TYPES = ("bedroom", "living room", "office", "dining room")
+ROOM_TYPES = V2_ROOM_TYPES + ("kitchen", "bathroom", "hallway")
 
 
 class SynthConfigError(ValueError):
@@ -78,6 +80,9 @@ class SynthConfig:
     free_standing_range: tuple[int, int] = (0, 0)  # extra pieces standing free on the floor (not at a wall)
     clutter_count_range: tuple[int, int] = (0, 0)  # unlabelled clutter items (not in the graph, object id -1)
     shelf_variety: float = 0.0  # probability that a shelf board holds mixed things or nothing instead of books
+    room_types: tuple[str, ...] = V2_ROOM_TYPES  # drawn uniformly; other lists draw the type before the shape
+    variant_probability: float = 0.0  # share of pieces built by another construction (variants.py) than v2's
+    style_family: str = "train"  # "heldout": colours and constructions that "train" never draws (a style test)
 
     def __post_init__(self) -> None:
         for f in fields(self):  # JSON gives lists: store tuples so equal configs compare equal
@@ -124,13 +129,17 @@ class SynthConfig:
         lo, hi = FURNITURE_SCALE_RANGE
         if not lo <= self.furniture_scale <= hi:
             raise SynthConfigError(f"furniture_scale must be in [{lo}, {hi}]")
-        for name in ("off_axis_probability", "shelf_variety"):
+        for name in ("off_axis_probability", "shelf_variety", "variant_probability"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise SynthConfigError(f"{name} must be in [0, 1]")
         for name in ("clutter_count_range", "free_standing_range"):
             r = getattr(self, name)
             if len(r) != 2 or not 0 <= r[0] <= r[1] <= MAX_CLUTTER:
                 raise SynthConfigError(f"{name} must be two increasing counts within 0..{MAX_CLUTTER}")
+        if not self.room_types or not set(self.room_types) <= set(ROOM_TYPES):
+            raise SynthConfigError(f"room_types must be a non-empty list of {list(ROOM_TYPES)}")
+        if self.style_family not in STYLE_FAMILIES:
+            raise SynthConfigError(f"style_family must be one of {list(STYLE_FAMILIES)}")
 
     @property
     def generator_version(self) -> str:
@@ -147,16 +156,20 @@ class SynthConfig:
 
 
 V3_FIELDS = ("size_spread", "furniture_scale", "off_axis_probability", "free_standing_range", "clutter_count_range",
-             "shelf_variety")
+             "shelf_variety", "room_types", "variant_probability", "style_family")
 
 # Keyword overrides of SynthConfig, plain JSON values so a training config's "synth" block can hold them.
 GENERATOR_PRESETS: dict[str, dict] = {
     "v2": {},
     "v3": {
         "size_spread": 0.35,
-        "off_axis_probability": 0.3,
-        "free_standing_range": [0, 2],
+        "off_axis_probability": 0.35,  # ~30 % of the placed free-standing pieces (turned ones collide more)
+        "free_standing_range": [1, 3],
         "clutter_count_range": [2, 8],
         "shelf_variety": 0.5,
+        "room_types": list(ROOM_TYPES),
+        "variant_probability": 0.5,
     },
 }
+# the held-out style test: v3 rooms whose colours and constructions the v3 training stream never draws
+GENERATOR_PRESETS["v3-heldout"] = GENERATOR_PRESETS["v3"] | {"style_family": "heldout"}

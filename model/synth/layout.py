@@ -17,15 +17,19 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from . import catalog, clutter
+from . import catalog, clutter, fixtures
 from .config import SynthConfig
 from .parts import Kind, Surface, Template
 from .room import RoomShape, WallEdge, ceiling_template, floor_template, wall_templates
 from .sizes import resized, size_factors
+from .variants import VARIANTS
 
 HALF_PI = math.pi / 2
 CLEARANCE = 0.03  # free gap kept between furniture pieces
 CLUTTER_OWNER = -2  # obstacle owner of clutter (no object index)
+FURNITURE_BUILDERS = catalog.FURNITURE_BUILDERS | fixtures.FIXTURE_BUILDERS
+SMALL_BUILDERS = catalog.SMALL_BUILDERS | fixtures.SMALL_FIXTURES
+WALL_BUILDERS = catalog.HANGING_BUILDERS | fixtures.WALL_FIXTURES
 
 
 @dataclass
@@ -48,6 +52,7 @@ class RoomLayout:
     wall_indices: list[int] = field(default_factory=list)
     floor_index: int = 0
     clutter: list[Placed] = field(default_factory=list)  # sampled, never in the graph
+    room_type: str = ""
 
 
 def room_aabb(template: Template, position: np.ndarray, yaw: float) -> np.ndarray:
@@ -119,7 +124,13 @@ class _Furnisher:
         return resized(template, size_factors(self.rng, template, cfg.size_spread, cfg.furniture_scale))
 
     def furniture(self, name: str) -> Template:
-        template = catalog.FURNITURE_BUILDERS[name](self.rng)
+        train, heldout = VARIANTS.get(name, ((), ()))
+        if self.cfg.style_family == "heldout" and heldout:
+            template = heldout[int(self.rng.integers(len(heldout)))](self.rng)
+        elif train and self.cfg.variant_probability > 0 and self.rng.random() < self.cfg.variant_probability:
+            template = train[int(self.rng.integers(len(train)))](self.rng)
+        else:
+            template = FURNITURE_BUILDERS[name](self.rng)
         if name == "bookshelf" and self.cfg.shelf_variety > 0:
             template = self._vary_shelf(template)
         return self.sized(template)
@@ -256,14 +267,15 @@ class _Furnisher:
                 continue
             self._try_wall(wall, template, a, template.back_offset, bottom, Kind.WALL_ITEM, self.layout.wall_indices[wall])
 
-    def add_hanging(self, name: str) -> None:
-        """A picture, mirror or clock on a free part of a wall, clear of furniture in front of it."""
-        builder = catalog.HANGING_BUILDERS[name]
+    def add_hanging(self, name: str, z_range: tuple[float, float] = (1.1, 1.7)) -> None:
+        """A picture, mirror or clock (or a v3 towel, radiator, basin) on a free part of a wall, clear of
+        furniture in front of it."""
+        builder = WALL_BUILDERS[name]
         for _ in range(self.cfg.placement_tries if self.room_left() else 0):
-            template = builder(self.rng)
+            template = self.sized(builder(self.rng)) if name in fixtures.WALL_FIXTURES else builder(self.rng)
             wall = int(self.rng.integers(len(self.edges)))
             along = self._random_along(wall, template.size[0], 0.2)
-            z = float(self.rng.uniform(1.1, 1.7))
+            z = float(self.rng.uniform(*z_range))
             if along is None or z + template.size[2] > self.shape.wall_height - 0.1:
                 continue
             if self._try_wall(wall, template, along, template.back_offset, z, Kind.WALL_ITEM,
@@ -331,7 +343,7 @@ class _Furnisher:
     def add_table_group(self) -> None:
         """A dining table somewhere on the floor with chairs around it, all facing the table."""
         for _ in range(self.cfg.placement_tries if self.room_left() else 0):
-            t = self.sized(catalog.table(self.rng))
+            t = self.furniture("table")
             yaw = HALF_PI * int(self.rng.integers(2))
             if self.off_axis():
                 yaw = float(self.rng.uniform(-math.pi / 2, math.pi / 2))
@@ -363,7 +375,7 @@ class _Furnisher:
         for edge_point, outward, yaw in slots[:wanted]:
             if not self.room_left():
                 return
-            chair = self.sized(catalog.chair(self.rng))
+            chair = self.furniture("chair")
             dist = float(self.rng.uniform(0.05, 0.25)) + chair.size[1] / 2
             local = np.array([edge_point[0] + outward[0] * dist, edge_point[1] + outward[1] * dist, 0.0])
             center = _local_to_room(table, local)
@@ -371,7 +383,49 @@ class _Furnisher:
                 yaw += float(self.rng.uniform(-0.5, 0.5))
             self.add_free(chair, center[:2], yaw)
 
-    def add_beside(self, anchor: int, name: str) -> None:
+    def add_above(self, anchor: int, name: str, gap: tuple[float, float]) -> int | None:
+        """A wall item on ``anchor``'s wall right above it (a kitchen cabinet over a counter, a mirror over a basin)."""
+        base = self.layout.objects[anchor]
+        wall = self._wall_of(base)
+        if wall is None or not self.room_left():
+            return None
+        edge = self.edges[wall]
+        along = float((base.position[:2] - edge.start) @ edge.direction)
+        for _ in range(3):
+            t = self.sized(WALL_BUILDERS[name](self.rng)) if name in fixtures.WALL_FIXTURES else WALL_BUILDERS[name](self.rng)
+            z = base.position[2] - self.shape.floor_top + base.template.size[2] + float(self.rng.uniform(*gap))
+            if z + t.size[2] > self.shape.wall_height - 0.05 or not t.size[0] / 2 < along < edge.length - t.size[0] / 2:
+                continue
+            idx = self._try_wall(wall, t, along, t.back_offset, z, Kind.WALL_ITEM, self.layout.wall_indices[wall])
+            if idx is not None:
+                return idx
+        return None
+
+    def add_on(self, parent: int, name: str, tries: int = 6) -> int | None:
+        """Small object ``name`` on the first surface of ``parent`` it fits on (a basin on a counter)."""
+        for surface in self.layout.objects[parent].template.surfaces:
+            for _ in range(tries):
+                if self._try_small(parent, replace(surface, accepts=(name,)), []):
+                    return self.count - 1
+        return None
+
+    def add_shower_curtain(self, tub: int) -> None:
+        """A curtain standing on the tub's front rim, drawn over part or all of its length."""
+        base = self.layout.objects[tub]
+        if not self.room_left():
+            return
+        rim = max(base.template.parts, key=lambda p: p.center[1])
+        length = base.template.size[0] * float(self.rng.uniform(0.35, 1.0))
+        rim_top = rim.center[2] + rim.size[2] / 2
+        height = min(float(self.rng.uniform(1.3, 1.6)), self.shape.wall_height - rim_top - 0.1)
+        t = fixtures.shower_curtain(self.rng, length, height)
+        x = float(self.rng.uniform(-1, 1)) * (base.template.size[0] - length) / 2
+        pos = _local_to_room(base, np.array([x, rim.center[1], rim_top]))
+        aabb = room_aabb(t, pos, base.yaw)
+        if self.obstacles.free(aabb, 0.0, ignore=tub):
+            self._add(Placed(t, Kind.SMALL, pos, base.yaw, parent=tub), aabb)
+
+    def add_beside(self, anchor: int, name: str, sides: tuple[int, ...] = (-1, 1)) -> None:
         """Furniture next to ``anchor`` along the same wall (nightstands beside a bed)."""
         base = self.layout.objects[anchor]
         wall = self._wall_of(base)
@@ -379,7 +433,7 @@ class _Furnisher:
             return
         edge = self.edges[wall]
         along = float((base.position[:2] - edge.start) @ edge.direction)
-        for side in (-1, 1):
+        for side in sides:
             if not self.room_left():
                 return
             t = self.furniture(name)
@@ -445,7 +499,7 @@ class _Furnisher:
     def add_small_objects(self) -> None:
         """Fill the budget with small objects on the furniture's surfaces, round-robin."""
         slots = [(i, s) for i, p in enumerate(self.layout.objects) if p.kind == Kind.FURNITURE
-                 for s in p.template.surfaces]
+                 for s in p.template.surfaces if s.accepts]  # a shoe rack's boards take clutter only
         if not slots:
             return
         used: dict[int, list[np.ndarray]] = {}
@@ -459,7 +513,7 @@ class _Furnisher:
         if not self.room_left():
             return False
         name = surface.accepts[int(self.rng.integers(len(surface.accepts)))]
-        t = self.sized(catalog.SMALL_BUILDERS[name](self.rng))
+        t = self.sized(SMALL_BUILDERS[name](self.rng))
         sx, sy, sz = t.size
         if sx > surface.x1 - surface.x0 or sy > surface.y1 - surface.y0 or sz > surface.clearance:
             return False
@@ -479,7 +533,6 @@ class _Furnisher:
         return True
 
 
-ROOM_TYPES: tuple[str, ...] = ("bedroom", "living room", "office", "dining room")
 FURNITURE_RESERVE = 3  # budget kept free of windows and curtains, for furniture
 MIN_FURNITURE = 3
 FILLERS: tuple[str, ...] = ("cabinet", "bookshelf", "floor_plant", "trash_can", "armchair", "floor_lamp")
@@ -529,12 +582,67 @@ def _furnish_dining(f: _Furnisher) -> None:
             f.add_against_wall(name)
 
 
+def _furnish_kitchen(f: _Furnisher) -> None:
+    for k in range(1 + int(f.rng.random() < 0.5)):
+        counter = f.add_against_wall("counter")
+        if counter is None:
+            continue
+        if k == 0 and f.rng.random() < 0.9:
+            f.add_on(counter, "sink")
+        if f.rng.random() < 0.6:
+            f.add_above(counter, "kitchen_cabinet", (0.45, 0.65))
+        if k == 0 and f.rng.random() < 0.7:
+            f.add_beside(counter, "stove", sides=(1 if f.rng.random() < 0.5 else -1,))
+    for name, p in (("refrigerator", 0.9), ("trash_can", 0.6), ("cabinet", 0.3), ("stool", 0.2)):
+        if f.rng.random() < p and f.room_left(2):
+            f.add_against_wall(name)
+    if f.rng.random() < 0.4 and f.room_left(3):
+        f.add_table_group()
+
+
+def _furnish_bathroom(f: _Furnisher) -> None:
+    if f.rng.random() < 0.75:
+        tub = f.add_against_wall("bathtub")
+        if tub is not None and f.rng.random() < 0.7:
+            f.add_shower_curtain(tub)
+    f.add_against_wall("toilet")
+    vanity = f.add_against_wall("bath_cabinet") if f.rng.random() < 0.6 else None
+    if vanity is not None:
+        f.add_on(vanity, "bathroom_sink")
+        if f.rng.random() < 0.7:
+            f.add_above(vanity, "mirror", (0.15, 0.35))
+    else:
+        f.add_hanging("wall_sink", (0.68, 0.75))
+    for name, p in (("trash_can", 0.5), ("washing_machine", 0.25), ("cabinet", 0.15)):
+        if f.rng.random() < p and f.room_left(2):
+            f.add_against_wall(name)
+    for name, p, z in (("towel", 0.7, (0.8, 1.3)), ("radiator", 0.3, (0.1, 0.2))):
+        if f.rng.random() < p and f.room_left(1):
+            f.add_hanging(name, z)
+
+
+def _furnish_hallway(f: _Furnisher) -> None:
+    for _ in range(int(f.rng.integers(1, 4))):
+        f.add_door()
+    for name, p in (("shoe_rack", 0.6), ("bench", 0.4), ("wardrobe", 0.35), ("cabinet", 0.4), ("floor_plant", 0.3),
+                    ("trash_can", 0.15)):
+        if f.rng.random() < p and f.room_left(2):
+            f.add_against_wall(name)
+    for name, p, z in (("mirror", 0.6, (1.0, 1.4)), ("radiator", 0.3, (0.1, 0.2))):
+        if f.rng.random() < p and f.room_left(1):
+            f.add_hanging(name, z)
+
+
 _FURNISH = {"bedroom": _furnish_bedroom, "living room": _furnish_living, "office": _furnish_office,
-            "dining room": _furnish_dining}
+            "dining room": _furnish_dining, "kitchen": _furnish_kitchen, "bathroom": _furnish_bathroom,
+            "hallway": _furnish_hallway}
+ROOM_FILLERS = {"kitchen": ("cabinet", "trash_can", "refrigerator", "counter"),
+                "bathroom": ("cabinet", "trash_can", "washing_machine"),
+                "hallway": ("cabinet", "shoe_rack", "bench", "floor_plant")}
 
 
-def furnish_room(rng: np.random.Generator, cfg: SynthConfig, shape: RoomShape) -> RoomLayout:
-    """Walls, openings, furniture of a random room type, decorations, then small objects."""
+def furnish_room(rng: np.random.Generator, cfg: SynthConfig, shape: RoomShape, room_type: str | None = None) -> RoomLayout:
+    """Walls, openings, furniture of a room type (drawn here when not given), decorations, then small objects."""
     f = _Furnisher(rng, cfg, shape)
     f.add_structure()
     f.set_budget()
@@ -547,7 +655,10 @@ def furnish_room(rng: np.random.Generator, cfg: SynthConfig, shape: RoomShape) -
         win = f.add_window()
         if win is not None and rng.random() < 0.4 and f.room_left(2 + FURNITURE_RESERVE):
             f.add_curtains(win)
-    _FURNISH[ROOM_TYPES[int(rng.integers(len(ROOM_TYPES)))]](f)
+    if room_type is None:
+        room_type = cfg.room_types[int(rng.integers(len(cfg.room_types)))]
+    _FURNISH[room_type](f)
+    f.layout.room_type = room_type
     if cfg.free_standing_range[1] > 0:
         for _ in range(int(rng.integers(cfg.free_standing_range[0], cfg.free_standing_range[1] + 1))):
             if f.room_left(2):
@@ -555,7 +666,8 @@ def furnish_room(rng: np.random.Generator, cfg: SynthConfig, shape: RoomShape) -
     for _ in range(6):  # a room program can fail in a cramped room: top up with simple pieces
         if f.furniture_count() >= MIN_FURNITURE or not f.room_left(2):
             break
-        f.add_against_wall(FILLERS[int(rng.integers(len(FILLERS)))])
+        fillers = ROOM_FILLERS.get(room_type, FILLERS)
+        f.add_against_wall(fillers[int(rng.integers(len(fillers)))])
     for _ in range(int(rng.integers(0, 3))):
         if f.room_left(2):
             f.add_hanging(("picture", "picture", "mirror", "clock")[int(rng.integers(4))])

@@ -83,10 +83,29 @@ class RoomShape:
         return not (x1 > self.width - cw - margin and y1 > self.depth - cd - margin)
 
 
-def draw_shape(rng: np.random.Generator, cfg: SynthConfig, room_yaw: float) -> RoomShape:
-    """Random room dimensions whose rotated outline (walls included) fits ``max_extent_xy``."""
-    w = float(rng.uniform(cfg.room_min_side, cfg.room_max_side))
-    d = float(rng.uniform(cfg.room_min_side, cfg.room_max_side))
+# v3 room types with their own floor sizes (m): (one side, the other side), capped by room_max_side
+ROOM_SIDES: dict[str, tuple[tuple[float, float], tuple[float, float]]] = {
+    "kitchen": ((2.4, 5.5), (2.4, 5.5)),
+    "bathroom": ((1.7, 3.4), (1.7, 3.4)),
+    "hallway": ((1.1, 2.0), (3.0, 7.0)),
+}
+
+
+def draw_shape(rng: np.random.Generator, cfg: SynthConfig, room_yaw: float, room_type: str | None = None) -> RoomShape:
+    """Random room dimensions whose rotated outline (walls included) fits ``max_extent_xy``.
+
+    The v3 room types of ``ROOM_SIDES`` draw their sides from their own ranges (a hallway is
+    narrow and long, either way round) instead of ``room_min_side``..``room_max_side``.
+    """
+    if room_type in ROOM_SIDES:
+        (a0, a1), (b0, b1) = ROOM_SIDES[room_type]
+        w = float(rng.uniform(min(a0, cfg.room_max_side), min(a1, cfg.room_max_side)))
+        d = float(rng.uniform(min(b0, cfg.room_max_side), min(b1, cfg.room_max_side)))
+        if rng.random() < 0.5:
+            w, d = d, w
+    else:
+        w = float(rng.uniform(cfg.room_min_side, cfg.room_max_side))
+        d = float(rng.uniform(cfg.room_min_side, cfg.room_max_side))
     outer = 2 * cfg.wall_thickness + 2 * cfg.room_margin_range[1]
     c, s = abs(math.cos(room_yaw)), abs(math.sin(room_yaw))
     extent = max(w * c + d * s, w * s + d * c)

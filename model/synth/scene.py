@@ -19,7 +19,8 @@ import numpy as np
 from graphwrit3r.model.io.types import GaussianSplat, PointCloud
 from graphwrit3r.schemas.graph import ModelInfo, Relationship, SceneGraph, SceneObject
 
-from .config import SynthConfig
+from .colors import palette_family
+from .config import V2_ROOM_TYPES, SynthConfig
 from .layout import furnish_room
 from .ordering import canonical_order
 from .pointcloud import make_point_cloud, scan_density
@@ -50,6 +51,7 @@ class SyntheticScene:
     point_object_ids: np.ndarray  # [N] int32, object id of each point
     splat_object_ids: np.ndarray  # [M] int32, object id of each splat, -1 for floaters and clutter
     clutter: list[WorldObject] = field(default_factory=list)  # sampled (object id -1), not in the graph
+    room_type: str = ""
 
 
 def _round(v: float) -> float:
@@ -66,10 +68,17 @@ def generate_scene(seed: int, config: SynthConfig | None = None) -> SyntheticSce
     """The scene of ``seed`` (see :func:`splits.scene_seed`); deterministic per (seed, config)."""
     cfg = config or SynthConfig()
     name = scene_name(seed)  # validates the seed (>= 0)
+    with palette_family(cfg.style_family):
+        return _generate(seed, name, cfg)
+
+
+def _generate(seed: int, name: str, cfg: SynthConfig) -> SyntheticScene:
     rng = np.random.default_rng(seed)
     room_yaw = float(rng.uniform(-math.pi, math.pi)) if rng.random() < cfg.rotate_probability else 0.0
-    shape = draw_shape(rng, cfg, room_yaw)
-    layout = furnish_room(rng, cfg, shape)
+    # v2 drew the room type after the shape; other type lists draw it first, since it sets the shape
+    room_type = None if cfg.room_types == V2_ROOM_TYPES else cfg.room_types[int(rng.integers(len(cfg.room_types)))]
+    shape = draw_shape(rng, cfg, room_yaw, room_type)
+    layout = furnish_room(rng, cfg, shape, room_type)
     frame = room_frame(layout, room_yaw, cfg.wall_thickness, float(rng.uniform(*cfg.room_margin_range)))
     objects = to_world(layout, frame)
     edges = world_edges(shape.edges(), frame)
@@ -100,7 +109,7 @@ def generate_scene(seed: int, config: SynthConfig | None = None) -> SyntheticSce
         relationships=[Relationship(subject=e.subject, predicate=e.predicate, object=e.object) for e in relations],
     )
     return SyntheticScene(name, seed, graph, cloud, splats, objects, point_ids.astype(np.int32),
-                          splat_ids.astype(np.int32), clutter)
+                          splat_ids.astype(np.int32), clutter, layout.room_type)
 
 
 def stream_scenes(split: str, start: int = 0, config: SynthConfig | None = None) -> Iterator[SyntheticScene]:

@@ -23,6 +23,7 @@ from graphwrit3r.model.factory import new_model
 from graphwrit3r.model.memory import release_free_memory
 from graphwrit3r.model.network import GraphWriterModel, alignment_pairs
 from graphwrit3r.model.prompt import PromptBuilder
+from graphwrit3r.model.synth import SynthConfig
 from graphwrit3r.model.training.cell_classes import cell_class_targets
 from graphwrit3r.model.training.config import TrainConfig
 from graphwrit3r.model.training.data import (
@@ -324,4 +325,5 @@ def _training_record(config: TrainConfig, loaded: dict | None, resumed: bool) ->
         earlier = loaded or None  # the checkpoint we start from, with its own history nested inside
     else:
         earlier = None
-    return {"config": config.to_dict()} | ({"started_from": earlier} if earlier else {})
+    generator = {} if config.data_dir else {"generator_version": SynthConfig(**config.synth).generator_version}
+    return {"config": config.to_dict()} | generator | ({"started_from": earlier} if earlier else {})

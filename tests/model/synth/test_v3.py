@@ -119,14 +119,15 @@ def _is_off_axis(yaw: float, wall_yaw: float) -> bool:
 
 def test_some_free_standing_furniture_is_turned_off_the_room_axes_without_collisions():
     turned = 0
-    for s in v3_scenes():
+    cfg = replace(V3_LIGHT, off_axis_probability=1.0, room_types=("living room", "dining room", "office"))
+    for s in v3_scenes()[:4] + tuple(generate_scene(scene_seed("val", i), cfg) for i in range(6)):
         wall_yaw = next(o.box.yaw for o in s.objects if o.kind == Kind.WALL)
         furniture = [o for o in s.objects if o.kind == Kind.FURNITURE]
         turned += sum(_is_off_axis(o.box.yaw, wall_yaw) for o in furniture)
         for i, a in enumerate(furniture):
             for b in furniture[i + 1:]:
                 assert footprint_gap(a.box, b.box) > 0, (s.name, a.label, b.label)
-    assert turned >= 3
+    assert turned >= 6
 
 
 def test_turned_aabb_covers_the_turned_footprint():

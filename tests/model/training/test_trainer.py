@@ -188,3 +188,13 @@ def test_evaluation_with_cell_classes_swaps_each_scan_with_its_own_labels(tmp_pa
 def test_a_cell_class_weight_without_a_head_is_refused(tmp_path):
     with pytest.raises(ValueError, match="cell class head"):
         _trainer(tmp_path, steps=1, cell_class_weight=0.5)
+
+
+def test_the_provenance_records_the_generator_version():
+    from graphwrit3r.model.synth import GENERATOR_PRESETS
+    from graphwrit3r.model.training.config import TrainConfig
+    from graphwrit3r.model.training.trainer import _training_record
+
+    assert _training_record(TrainConfig(), None, False)["generator_version"] == "2"
+    assert _training_record(TrainConfig(synth=dict(GENERATOR_PRESETS["v3"])), None, False)["generator_version"] == "3"
+    assert "generator_version" not in _training_record(TrainConfig(data_dir="data/train"), None, False)
