@@ -38,6 +38,7 @@ SIZE_ANCHORS: dict[str, tuple[float | None, float | None, float | None]] = {
     "bathtub": (1.398, 0.766, 0.473),
     # ScanNet-18 means (VoteNet): larger horizontal side and height only
     "cabinet": (0.812, None, 0.926),
+    "counter": (1.897, None, None),  # ScanNet boxes only the worktop (0.27 m high): the run's length only
     "refrigerator": (0.711, None, None),  # ScanNet's 1.30 m height is the scanned part of the door
     "sink": (0.509, None, 0.301),
     "trash can": (0.492, None, 0.580),
