@@ -6,7 +6,12 @@ from enum import StrEnum
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from .graph import LABEL_MAX_CHARS, PREDICATE_MAX_CHARS, Size3, Vec3
+from .graph import LABEL_MAX_CHARS, MAX_ID, PREDICATE_MAX_CHARS, Size3, Vec3
+
+MAX_OBJECTS = 1000
+MAX_RELATIONSHIPS = 10000
+MAX_LABELS = 2000
+MAX_PREDICATES = 500
 
 
 class RelationPass(StrEnum):
@@ -21,7 +26,7 @@ class GivenObject(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    id: int = Field(ge=0)
+    id: int = Field(ge=0, le=MAX_ID)
     label: str = Field(min_length=1, max_length=LABEL_MAX_CHARS)
     center: Vec3
     size: Size3
@@ -33,14 +38,14 @@ class GenerateOptions(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    max_objects: int = Field(default=100, ge=0, le=1000)
-    max_relationships: int = Field(default=300, ge=0, le=10000)
+    max_objects: int = Field(default=100, ge=0, le=MAX_OBJECTS)
+    max_relationships: int = Field(default=300, ge=0, le=MAX_RELATIONSHIPS)
     max_new_tokens: int = Field(default=8192, ge=16, le=65536)
     labels: list[str] | None = Field(
-        default=None, description="Restrict object labels to this list.", max_length=2000
+        default=None, description="Restrict object labels to this list.", max_length=MAX_LABELS
     )
     predicates: list[str] | None = Field(
-        default=None, description="Restrict predicates to this list.", max_length=500
+        default=None, description="Restrict predicates to this list.", max_length=MAX_PREDICATES
     )
     open_vocabulary: bool = Field(
         default=False,
@@ -51,7 +56,9 @@ class GenerateOptions(BaseModel):
         ),
     )
     objects: list[GivenObject] | None = Field(
-        default=None, description="Relation-only mode: decode only relationships among these objects."
+        default=None,
+        description="Relation-only mode: decode only relationships among these objects (at most max_objects's limit).",
+        max_length=MAX_OBJECTS,
     )
     merge_iou: float | None = Field(
         default=0.25,
