@@ -14,7 +14,6 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 from graphwrit3r.model.io.types import GaussianSplat, PointCloud, ScanFormatError
 from graphwrit3r.model.memory import release_free_memory
@@ -26,7 +25,7 @@ from .errors import ApiError
 from .events import EventLog
 from .logs import request_id_var
 from .metrics import ServerMetrics
-from .model_protocol import ScanReader, SceneGraphModel, batch_generate_of
+from .model_protocol import BatchGenerate, ScanReader, SceneGraphModel, batch_generate_of
 from .settings import ServerSettings
 from .storage.base import JobRecord, Storage, UploadedFile, utc_now
 
@@ -395,7 +394,7 @@ class JobService:
     def _run_batch(
         self,
         model: SceneGraphModel,
-        batch_generate: Callable[[list[dict[str, Any]]], list[SceneGraph]],
+        batch_generate: BatchGenerate,
         jobs: list[JobRecord],
         contexts: dict[str, _Running],
         prepared: dict[str, PreparedScan | None],
@@ -415,17 +414,30 @@ class JobService:
             self.storage.put_job(job)
             self.events.publish(job.id, JobEventType.STAGE, {"stage": "decode"})
         started = time.monotonic()
+        stops = [self._should_stop(contexts[job.id]) for job, _ in ready]
         try:
             graphs = batch_generate([
                 {"point_cloud": s.point_cloud, "gaussians": s.gaussians, "inputs": s.inputs,
                  "options": GenerateOptions.model_validate(j.options)}
                 for j, s in ready
-            ])
+            ], should_stop=lambda: any(stop() for stop in stops))
             if len(graphs) != len(ready):
                 raise RuntimeError(f"generate_batch returned {len(graphs)} graphs for {len(ready)} requests")
-        except Exception:
-            log.exception("batched decode failed; decoding the jobs one by one")
+        except Exception as exc:
+            # A job's cancel, timeout or the shutdown abort stops the whole batch within one decode
+            # step; the stopped jobs end at once and the others are decoded one by one.
+            if any(stop() for stop in stops):
+                log.info("batched decode stopped by a cancel, timeout or shutdown; the rest run one by one")
+            else:
+                log.exception("batched decode failed; decoding the jobs one by one")
+            rest = []
             for job, scans in ready:
+                outcome = self._outcome(contexts[job.id])
+                if outcome is None:
+                    rest.append((job, scans))
+                else:
+                    self._end_abnormally(job, outcome, exc)
+            for job, scans in rest:
                 self._run_one(model, job, contexts[job.id], scans)
             return
         self.metrics.stage_seconds.labels("decode").observe(time.monotonic() - started)

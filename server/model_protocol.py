@@ -35,7 +35,7 @@ class SceneGraphModel(Protocol):
     ) -> Iterator[DecodeEventLike]: ...
 
 
-BatchGenerate = Callable[[list[dict[str, Any]]], list[SceneGraph]]
+BatchGenerate = Callable[..., list[SceneGraph]]  # (requests, should_stop=None) -> one graph per request
 ScanReader = Callable[[Path], PointCloud | GaussianSplat]
 
 

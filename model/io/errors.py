@@ -19,6 +19,8 @@ class ScanErrorCode(StrEnum):
     FILE_UNREADABLE = "file_unreadable"
     TOO_MANY_ELEMENTS = "too_many_elements"
     PLY_HEADER_INVALID = "ply_header_invalid"
+    PLY_HEADER_TOO_LARGE = "ply_header_too_large"
+    TOO_MANY_PROPERTIES = "too_many_properties"
     PLY_TRUNCATED = "ply_truncated"
     PLY_BODY_INVALID = "ply_body_invalid"
     COUNT_MISMATCH = "count_mismatch"
@@ -40,6 +42,8 @@ ERROR_MEANINGS: dict[ScanErrorCode, str] = {
     ScanErrorCode.FILE_UNREADABLE: "the file does not exist or cannot be opened",
     ScanErrorCode.TOO_MANY_ELEMENTS: "a declared element count exceeds ReadLimits.max_elements",
     ScanErrorCode.PLY_HEADER_INVALID: "the PLY header is malformed (missing end_header, bad line, bad format)",
+    ScanErrorCode.PLY_HEADER_TOO_LARGE: "the PLY header is longer than ReadLimits.max_header_bytes",
+    ScanErrorCode.TOO_MANY_PROPERTIES: "a PLY element declares more properties than ReadLimits.max_properties",
     ScanErrorCode.PLY_TRUNCATED: "the PLY body ends before the declared elements do",
     ScanErrorCode.PLY_BODY_INVALID: "an ASCII PLY body holds values that are not numbers",
     ScanErrorCode.COUNT_MISMATCH: "the body holds more data than the header declares, or rows of the wrong width",

@@ -21,11 +21,12 @@ class ReadLimits:
     max_points: int = 5_000_000  # after cleaning; beyond it: voxel downsampling
     max_decompressed_bytes: int = 4 * GIB  # gzip / zstd output, guards decompression bombs
     max_header_bytes: int = 1 * MIB  # PLY header (text before end_header)
+    max_properties: int = 4096  # per PLY element (3DGS with degree-3 SH has 62)
     max_ascii_bytes: int = 512 * MIB  # ASCII PLY bodies are parsed in memory (several times their size)
 
     def __post_init__(self) -> None:
         for name in ("max_file_bytes", "max_elements", "max_points", "max_decompressed_bytes", "max_header_bytes",
-                     "max_ascii_bytes"):
+                     "max_properties", "max_ascii_bytes"):
             if int(getattr(self, name)) <= 0:
                 raise ValueError(f"ReadLimits.{name} must be positive")
 

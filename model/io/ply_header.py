@@ -81,13 +81,16 @@ def _invalid(message: str, **details: object):
     return scan_error(ScanErrorCode.PLY_HEADER_INVALID, message, **details)
 
 
-def _find_header_end(data: bytes) -> int:
+def _find_header_end(data: bytes, limit: int) -> int:
     """Byte offset just after the ``end_header`` line terminator, or raise."""
     start = 0
     while True:
         pos = data.find(END_HEADER, start)
         if pos < 0:
-            raise _invalid("no end_header line within the header size limit")
+            if len(data) >= limit:
+                raise scan_error(ScanErrorCode.PLY_HEADER_TOO_LARGE,
+                                 f"no end_header line within the header size limit of {limit} bytes", limit=limit)
+            raise _invalid("no end_header line in the file")
         after = pos + len(END_HEADER)
         at_line_start = pos == 0 or data[pos - 1 : pos] in (b"\n", b"\r")
         if at_line_start:
@@ -132,7 +135,7 @@ def parse_ply_header(head: bytes, limits: ReadLimits = DEFAULT_LIMITS) -> PlyHea
     """Parse the header at the start of ``head`` (the first ``max_header_bytes`` of the file, or all of it)."""
     if not (head.startswith(b"ply\n") or head.startswith(b"ply\r\n") or head.startswith(b"ply\r")):
         raise _invalid("file does not start with the 'ply' magic line")
-    end = _find_header_end(head[: limits.max_header_bytes])
+    end = _find_header_end(head[: limits.max_header_bytes], limits.max_header_bytes)
     try:
         text = head[:end].decode("ascii")
     except UnicodeDecodeError:
@@ -144,6 +147,7 @@ def parse_ply_header(head: bytes, limits: ReadLimits = DEFAULT_LIMITS) -> PlyHea
     elements: list[PlyElement] = []
     comments: list[str] = []
     names: set[str] = set()
+    property_names: set[str] = set()  # of the current element: a set keeps the parse linear
     for number, raw in enumerate(lines[1:], start=2):
         tokens = raw.split()
         if not tokens:
@@ -166,6 +170,7 @@ def parse_ply_header(head: bytes, limits: ReadLimits = DEFAULT_LIMITS) -> PlyHea
             if tokens[1] in names:
                 raise _invalid(f"line {number}: element {tokens[1]!r} declared twice", line=number)
             names.add(tokens[1])
+            property_names = set()
             elements.append(PlyElement(tokens[1], _parse_count(tokens[2], tokens[1], limits)))
         elif keyword == "property":
             if not elements:
@@ -181,8 +186,15 @@ def parse_ply_header(head: bytes, limits: ReadLimits = DEFAULT_LIMITS) -> PlyHea
                 prop = PlyProperty(tokens[4], _scalar_code(tokens[3], tokens[4]), count_code)
             else:
                 raise _invalid(f"line {number}: malformed property line", line=number)
-            if prop.name in element.property_names():
+            if prop.name in property_names:
                 raise _invalid(f"line {number}: property {prop.name!r} repeated in {element.name!r}", line=number)
+            if len(element.properties) >= limits.max_properties:
+                raise scan_error(
+                    ScanErrorCode.TOO_MANY_PROPERTIES,
+                    f"element {element.name!r} has more than {limits.max_properties} properties",
+                    element=element.name, limit=limits.max_properties,
+                )
+            property_names.add(prop.name)
             element.properties.append(prop)
         elif keyword == "end_header":
             break

@@ -171,8 +171,12 @@ class ControlledModel:
             yield DecodeEvent("relationship", {"relationship": rel.model_dump(mode="json")})
         yield DecodeEvent("graph", {"graph": graph.model_dump(mode="json")})
 
-    def _generate_batch(self, requests):
+    def _generate_batch(self, requests, should_stop=None):
         self.batches.append(len(requests))
+        self.started.set()
+        while not self.release.wait(0.01):
+            if should_stop is not None and should_stop():
+                raise GenerationCancelled("stopped")
         return [self._graph(r.get("inputs")) for r in requests]
 
 

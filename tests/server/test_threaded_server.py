@@ -98,6 +98,33 @@ def test_queued_jobs_are_batched_through_generate_batch(api, scans, tmp_path):
         assert "graphwrit3r_batch_size_count 1.0" in metrics
 
 
+def test_cancel_and_timeout_stop_a_running_batch_within_two_seconds(api, scans, tmp_path):
+    """The batch decode gets should_stop: one job's cancel ends the batch, the others finish one by one."""
+    import threading
+
+    from graphwrit3r.server.app import create_app
+    from graphwrit3r.server.settings import ServerSettings
+    from graphwrit3r.server.testing import ThreadedServer
+
+    model = api.ControlledModel(blocking=True, batching=True)
+    ready = threading.Event()
+    model.warmup = lambda: ready.wait(30)
+    app = create_app(ServerSettings(data_dir=tmp_path, max_batch=3, concurrency=1), model=model)
+    with ThreadedServer(app, ready_path="/healthz") as srv, srv.client() as c:
+        ids = [_submit(api, c, scans).json()["job_id"] for _ in range(3)]
+        ready.set()
+        assert model.started.wait(10)
+        assert model.batches == [3]
+        started = time.monotonic()
+        c.delete(f"/v1/jobs/{ids[1]}")
+        while c.get(f"/v1/jobs/{ids[1]}").json()["status"] != "cancelled":
+            assert time.monotonic() - started < 2.0, "cancel inside a batch took over 2 s"
+            time.sleep(0.02)
+        model.release.set()
+        jobs = [api.wait_for_job(c, job_id, timeout=60) for job_id in ids]
+        assert [j["status"] for j in jobs] == ["succeeded", "cancelled", "succeeded"]
+
+
 def test_upload_is_accepted_before_the_model_is_ready(api, scans, tmp_path):
     """Jobs queue durably while the model loads; /readyz says 503 until it is warmed up."""
     from graphwrit3r.server.app import create_app

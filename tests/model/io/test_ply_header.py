@@ -31,7 +31,23 @@ def test_header_size_limit():
     padded = GOOD.replace(b"comment hello", b"comment " + b"a" * 5000)
     with pytest.raises(ScanFormatError) as err:
         parse_ply_header(padded, ReadLimits(max_header_bytes=1000))
-    assert err.value.code == "ply_header_invalid"
+    assert err.value.code == "ply_header_too_large" and err.value.details["limit"] == 1000
+
+
+def test_property_count_limit_and_linear_time():
+    """58,000 properties (a 1 MiB header) parse in well under a second; past the limit: a typed error."""
+    import time
+
+    many = b"".join(b"property float p%d\n" % i for i in range(58_000))
+    data = b"ply\nformat binary_little_endian 1.0\nelement vertex 1\n" + many + b"end_header\n"
+    assert len(data) > 1 << 20
+    limits = ReadLimits(max_header_bytes=2 << 20, max_properties=100_000)
+    started = time.process_time()
+    header = parse_ply_header(data, limits)
+    assert time.process_time() - started < 1.0 and len(header.elements[0].properties) == 58_000
+    with pytest.raises(ScanFormatError) as err:
+        parse_ply_header(data, ReadLimits(max_header_bytes=2 << 20))
+    assert err.value.code == "too_many_properties" and err.value.details["limit"] == ReadLimits().max_properties
 
 
 def test_end_header_inside_a_comment_is_not_the_end():
