@@ -120,6 +120,7 @@ class JobService:
         self._stopping = False
         self._abort = threading.Event()
         self._threads: list[threading.Thread] = []
+        self._read_slots = threading.BoundedSemaphore(settings.max_concurrent_reads)
 
     # lifecycle
     def recover(self) -> None:
@@ -185,21 +186,46 @@ class JobService:
             return len(self._running)
 
     # requests
+    def check_accepting(self) -> None:
+        """Raise the 503 ``submit`` would, before an upload is read (reading is the expensive part)."""
+        with self._cond:
+            self._refuse_if_full()
+
+    def read(self, files: list[UploadedFile]) -> PreparedScan:
+        """Read an upload inside the process-wide read budget (blocking; call it off the event loop).
+
+        At most ``max_concurrent_reads`` uploads are parsed at once, so concurrent bombs cannot add
+        up; a read that waits longer than ``read_wait_s`` gets 503 ``busy_reading``. Freed heap pages
+        go back to the OS after every read, failed or not.
+        """
+        if not self._read_slots.acquire(timeout=self.settings.read_wait_s):
+            raise ApiError(503, "busy_reading", "too many uploads are being read; try again later",
+                           {"max_concurrent_reads": self.settings.max_concurrent_reads},
+                           headers={"Retry-After": str(self.settings.retry_after_s)})
+        try:
+            return read_uploads(self.reader, files)
+        finally:
+            self._read_slots.release()
+            release_free_memory()
+
+    def _refuse_if_full(self) -> None:
+        if self._stopping:
+            raise ApiError(503, "shutting_down", "the server is shutting down",
+                           headers={"Retry-After": str(self.settings.retry_after_s)})
+        if len(self._queue) >= self.settings.max_queue:
+            raise ApiError(
+                503, "queue_full", f"{len(self._queue)} jobs are waiting; try again later",
+                {"queue_depth": len(self._queue), "max_queue": self.settings.max_queue},
+                headers={"Retry-After": str(self.settings.retry_after_s)},
+            )
+
     def submit(
         self, job_id: str, files: list[UploadedFile], options: GenerateOptions, prepared: PreparedScan | None
     ) -> JobRecord:
         """Queue a job (503 ``queue_full`` with Retry-After when the queue is at its limit)."""
         job = JobRecord(id=job_id, options=options.model_dump(mode="json", exclude_unset=True), files=files)
         with self._cond:
-            if self._stopping:
-                raise ApiError(503, "shutting_down", "the server is shutting down",
-                               headers={"Retry-After": str(self.settings.retry_after_s)})
-            if len(self._queue) >= self.settings.max_queue:
-                raise ApiError(
-                    503, "queue_full", f"{len(self._queue)} jobs are waiting; try again later",
-                    {"queue_depth": len(self._queue), "max_queue": self.settings.max_queue},
-                    headers={"Retry-After": str(self.settings.retry_after_s)},
-                )
+            self._refuse_if_full()
             self.storage.put_job(job)
             self.events.open(job.id)
             self.events.publish(job.id, JobEventType.STATUS, {"status": "queued"})

@@ -47,10 +47,23 @@ def batch_generate_of(model: SceneGraphModel) -> BatchGenerate | None:
 
 def default_scan_reader(max_file_bytes: int, max_points: int) -> ScanReader:
     """The readers' ``read_scan`` bound to the server's limits."""
-    from graphwrit3r.model.io import ReadLimits, read_scan
+    from graphwrit3r.model.io import read_scan
 
-    limits = ReadLimits(max_file_bytes=max_file_bytes, max_points=max_points)
-    return functools.partial(read_scan, limits=limits)
+    return functools.partial(read_scan, limits=server_read_limits(max_file_bytes, max_points))
+
+
+INFLATE_PER_UPLOAD_BYTE = 16  # gzip/zstd output allowed per uploaded byte (real splats compress 2-8x)
+MIN_INFLATE_BYTES = 64 << 20
+
+
+def server_read_limits(max_file_bytes: int, max_points: int):
+    """Reader limits tied to the server's settings: inflated data is bounded by the upload limit,
+    so a compressed bomb costs at most a fixed multiple of what the server accepts on the wire."""
+    from graphwrit3r.model.io import ReadLimits
+    from graphwrit3r.model.io.limits import GIB
+
+    inflate = min(4 * GIB, max(MIN_INFLATE_BYTES, INFLATE_PER_UPLOAD_BYTE * max_file_bytes))
+    return ReadLimits(max_file_bytes=max_file_bytes, max_points=max_points, max_decompressed_bytes=inflate)
 
 
 def load_model(model_dir: Path | None, device: str | None, dtype: str | None) -> SceneGraphModel:

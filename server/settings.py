@@ -41,6 +41,10 @@ class ServerSettings(BaseSettings):
     max_upload_bytes: int = Field(default=512 * MiB, ge=1, description="Per request, all parts together.")
     max_points: int = Field(default=5_000_000, ge=1, description="Beyond it scans are voxel-downsampled.")
     max_options_bytes: int = Field(default=1 * MiB, ge=1)
+    max_concurrent_reads: int = Field(
+        default=2, ge=1, description="Uploads parsed at the same time; more wait up to read_wait_s, then get 503."
+    )
+    read_wait_s: float = Field(default=10.0, ge=0, description="How long an upload waits for a read slot.")
     max_import_bytes: int = Field(default=32 * MiB, ge=1)
     max_queue: int = Field(default=16, ge=1, description="Queued jobs beyond which uploads get 503.")
     concurrency: int = Field(default=1, ge=1, le=64, description="Jobs decoded at the same time.")

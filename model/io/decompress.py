@@ -23,7 +23,7 @@ def _bomb(limit: int, what: str):
     )
 
 
-def gunzip_bounded(data: bytes, limit: int, *, prefix_only: int | None = None, error: ScanErrorCode) -> bytes:
+def gunzip_bounded(data: bytes, limit: int, *, prefix_only: int | None = None, error: ScanErrorCode) -> bytearray:
     """Decompress a gzip member; raise ``decompression_bomb`` past ``limit`` output bytes.
 
     ``prefix_only`` returns as soon as that many bytes are available (used to sniff a header).
@@ -40,20 +40,20 @@ def gunzip_bounded(data: bytes, limit: int, *, prefix_only: int | None = None, e
             if len(out) > limit:
                 raise _bomb(limit, "gzip")
             if prefix_only is not None and len(out) >= prefix_only:
-                return bytes(out)
+                return out
             pending = inflater.unconsumed_tail
             if inflater.eof:
                 break
             if not pending and not chunk:
                 if prefix_only is not None:
-                    return bytes(out)
+                    return out
                 raise scan_error(error, "gzip stream ends early (truncated file)")
     except zlib.error as exc:
         raise scan_error(error, f"corrupt gzip stream: {exc}") from None
-    return bytes(out)
+    return out  # no bytes() copy: at the limit that copy alone would double the peak
 
 
-def unzstd_bounded(data: bytes, limit: int, *, error: ScanErrorCode) -> bytes:
+def unzstd_bounded(data: bytes, limit: int, *, error: ScanErrorCode) -> bytearray:
     """Decompress one zstd frame, raising ``decompression_bomb`` past ``limit`` output bytes."""
     import zstandard  # runtime dependency, imported lazily so PLY-only use stays light
 
@@ -70,4 +70,4 @@ def unzstd_bounded(data: bytes, limit: int, *, error: ScanErrorCode) -> bytes:
                     raise _bomb(limit, "zstd")
     except zstandard.ZstdError as exc:
         raise scan_error(error, f"corrupt zstd stream: {exc}") from None
-    return bytes(out)
+    return out

@@ -17,7 +17,7 @@ from graphwrit3r.schemas.options import GenerateOptions
 from ..auth import require_api_key
 from ..errors import SCAN_ERROR_STATUS, ApiError, error_response, error_responses, scan_error_to_api
 from ..exports import EXPORT_MEDIA_TYPES, ExportFormat, render_graph
-from ..jobs import JobService, read_uploads
+from ..jobs import JobService
 from ..responses import FastJSONResponse
 from ..state import ServerState, get_jobs, get_state, get_storage
 from ..storage.base import Storage, UploadedFile, utc_now
@@ -25,6 +25,7 @@ from ..uploads import receive_upload
 
 router = APIRouter(prefix="/v1/scene-graphs", tags=["scene graphs"], dependencies=[Depends(require_api_key)])
 
+MAX_CURSOR = 2**63 - 1  # SQLite's INTEGER range
 GraphId = Path(min_length=1, max_length=128, description="A stored scene graph's id.")
 
 UPLOAD_BODY = {
@@ -109,8 +110,9 @@ async def create_scene_graph(
         if not upload.files:
             raise ApiError(422, "no_scan", "send a `point_cloud` and/or a `gaussians` file")
         options = _parse_options(upload.options)
+        jobs.check_accepting()
         try:
-            prepared = await run_in_threadpool(read_uploads, jobs.reader, upload.files)
+            prepared = await run_in_threadpool(jobs.read, upload.files)
         except ScanFormatError as exc:
             raise scan_error_to_api(exc) from None
         jobs.submit(job_id, upload.files, options, prepared)
@@ -152,6 +154,8 @@ def list_scene_graphs(
 ) -> SceneGraphPage:
     if cursor is not None and not (cursor.isdigit() and cursor.isascii()):
         raise ApiError(422, "invalid_cursor", "cursor must be a `next_cursor` from a previous page")
+    if cursor is not None and int(cursor) > MAX_CURSOR:
+        raise ApiError(422, "invalid_cursor", f"cursor must be at most {MAX_CURSOR}", {"max": MAX_CURSOR})
     limit = min(limit, get_state(request).settings.max_page_size)
     items, next_cursor = storage.list_graphs(limit, int(cursor) if cursor is not None else None)
     return SceneGraphPage(items=items, next_cursor=None if next_cursor is None else str(next_cursor),
