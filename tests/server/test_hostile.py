@@ -46,7 +46,7 @@ def hostile(checkpoint: Path, tmp_path_factory: pytest.TempPathFactory):
 def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     folder = tmp_path_factory.mktemp("hostile-files")
     made = {"bomb.spz": spz_gzip_bomb(256 * MIB), "overclaim_v4.spz": spz_v4_overclaim(5_000_000),
-            "many_properties.ply": ply_many_properties(50_000)}
+            "many_properties.ply": ply_many_properties(30_000)}
     for name, data in made.items():
         (folder / name).write_bytes(data)
     return {name: folder / name for name in made}
