@@ -14,7 +14,6 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 from graphwrit3r.model.io.types import GaussianSplat, PointCloud, ScanFormatError
 from graphwrit3r.model.memory import release_free_memory
@@ -26,7 +25,7 @@ from .errors import ApiError
 from .events import EventLog
 from .logs import request_id_var
 from .metrics import ServerMetrics
-from .model_protocol import ScanReader, SceneGraphModel, batch_generate_of
+from .model_protocol import BatchGenerate, ScanReader, SceneGraphModel, batch_generate_of
 from .settings import ServerSettings
 from .storage.base import JobRecord, Storage, UploadedFile, utc_now
 
@@ -121,6 +120,7 @@ class JobService:
         self._stopping = False
         self._abort = threading.Event()
         self._threads: list[threading.Thread] = []
+        self._read_slots = threading.BoundedSemaphore(settings.max_concurrent_reads)
 
     # lifecycle
     def recover(self) -> None:
@@ -186,21 +186,46 @@ class JobService:
             return len(self._running)
 
     # requests
+    def check_accepting(self) -> None:
+        """Raise the 503 ``submit`` would, before an upload is read (reading is the expensive part)."""
+        with self._cond:
+            self._refuse_if_full()
+
+    def read(self, files: list[UploadedFile]) -> PreparedScan:
+        """Read an upload inside the process-wide read budget (blocking; call it off the event loop).
+
+        At most ``max_concurrent_reads`` uploads are parsed at once, so concurrent bombs cannot add
+        up; a read that waits longer than ``read_wait_s`` gets 503 ``busy_reading``. Freed heap pages
+        go back to the OS after every read, failed or not.
+        """
+        if not self._read_slots.acquire(timeout=self.settings.read_wait_s):
+            raise ApiError(503, "busy_reading", "too many uploads are being read; try again later",
+                           {"max_concurrent_reads": self.settings.max_concurrent_reads},
+                           headers={"Retry-After": str(self.settings.retry_after_s)})
+        try:
+            return read_uploads(self.reader, files)
+        finally:
+            self._read_slots.release()
+            release_free_memory()
+
+    def _refuse_if_full(self) -> None:
+        if self._stopping:
+            raise ApiError(503, "shutting_down", "the server is shutting down",
+                           headers={"Retry-After": str(self.settings.retry_after_s)})
+        if len(self._queue) >= self.settings.max_queue:
+            raise ApiError(
+                503, "queue_full", f"{len(self._queue)} jobs are waiting; try again later",
+                {"queue_depth": len(self._queue), "max_queue": self.settings.max_queue},
+                headers={"Retry-After": str(self.settings.retry_after_s)},
+            )
+
     def submit(
         self, job_id: str, files: list[UploadedFile], options: GenerateOptions, prepared: PreparedScan | None
     ) -> JobRecord:
         """Queue a job (503 ``queue_full`` with Retry-After when the queue is at its limit)."""
         job = JobRecord(id=job_id, options=options.model_dump(mode="json", exclude_unset=True), files=files)
         with self._cond:
-            if self._stopping:
-                raise ApiError(503, "shutting_down", "the server is shutting down",
-                               headers={"Retry-After": str(self.settings.retry_after_s)})
-            if len(self._queue) >= self.settings.max_queue:
-                raise ApiError(
-                    503, "queue_full", f"{len(self._queue)} jobs are waiting; try again later",
-                    {"queue_depth": len(self._queue), "max_queue": self.settings.max_queue},
-                    headers={"Retry-After": str(self.settings.retry_after_s)},
-                )
+            self._refuse_if_full()
             self.storage.put_job(job)
             self.events.open(job.id)
             self.events.publish(job.id, JobEventType.STATUS, {"status": "queued"})
@@ -395,7 +420,7 @@ class JobService:
     def _run_batch(
         self,
         model: SceneGraphModel,
-        batch_generate: Callable[[list[dict[str, Any]]], list[SceneGraph]],
+        batch_generate: BatchGenerate,
         jobs: list[JobRecord],
         contexts: dict[str, _Running],
         prepared: dict[str, PreparedScan | None],
@@ -415,17 +440,30 @@ class JobService:
             self.storage.put_job(job)
             self.events.publish(job.id, JobEventType.STAGE, {"stage": "decode"})
         started = time.monotonic()
+        stops = [self._should_stop(contexts[job.id]) for job, _ in ready]
         try:
             graphs = batch_generate([
                 {"point_cloud": s.point_cloud, "gaussians": s.gaussians, "inputs": s.inputs,
                  "options": GenerateOptions.model_validate(j.options)}
                 for j, s in ready
-            ])
+            ], should_stop=lambda: any(stop() for stop in stops))
             if len(graphs) != len(ready):
                 raise RuntimeError(f"generate_batch returned {len(graphs)} graphs for {len(ready)} requests")
-        except Exception:
-            log.exception("batched decode failed; decoding the jobs one by one")
+        except Exception as exc:
+            # A job's cancel, timeout or the shutdown abort stops the whole batch within one decode
+            # step; the stopped jobs end at once and the others are decoded one by one.
+            if any(stop() for stop in stops):
+                log.info("batched decode stopped by a cancel, timeout or shutdown; the rest run one by one")
+            else:
+                log.exception("batched decode failed; decoding the jobs one by one")
+            rest = []
             for job, scans in ready:
+                outcome = self._outcome(contexts[job.id])
+                if outcome is None:
+                    rest.append((job, scans))
+                else:
+                    self._end_abnormally(job, outcome, exc)
+            for job, scans in rest:
                 self._run_one(model, job, contexts[job.id], scans)
             return
         self.metrics.stage_seconds.labels("decode").observe(time.monotonic() - started)
