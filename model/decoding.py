@@ -9,12 +9,14 @@ built from the decoded ids mid-stream; and every closed element is yielded at on
 from __future__ import annotations
 
 import math
+import os
 import re
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 
 import llguidance
 import llguidance.hf
+import llguidance.torch
 import numpy as np
 import torch
 from transformers import DynamicCache
@@ -27,6 +29,7 @@ from graphwrit3r.model.language import (
     parse_object,
     parse_relationship,
 )
+from graphwrit3r.model.static_kv import StaticKVDecoder, supports_static_kv
 from graphwrit3r.schemas.decoder_language import BinnedObject, BinnedRelationship
 from graphwrit3r.schemas.options import GenerateOptions
 
@@ -79,9 +82,7 @@ class GrammarTokenizer:
         self.vocab_size = self.ll.vocab_size
         # Bytes, not text: a multi-byte character may be split across byte-level tokens.
         self.token_bytes = [self.ll.decode_bytes([i]) for i in range(self.vocab_size)]
-        self.closing_ids = torch.tensor(
-            [i for i, b in enumerate(self.token_bytes) if b[:1] in (b"}", b"]") and b"{" not in b], dtype=torch.long
-        )
+        self.closing_tokens = torch.tensor([b[:1] in (b"}", b"]") and b"{" not in b for b in self.token_bytes], dtype=torch.bool)
 
     def matcher(self, grammar: str) -> llguidance.LLMatcher:
         matcher = llguidance.LLMatcher(self.ll, llguidance.LLMatcher.grammar_from_lark(grammar), log_level=0)
@@ -90,9 +91,28 @@ class GrammarTokenizer:
         return matcher
 
 
-def _unpack_mask(bitmask: bytes, vocab: int) -> torch.Tensor:
-    bits = np.unpackbits(np.frombuffer(bitmask, dtype=np.uint8), bitorder="little")[:vocab]
-    return torch.from_numpy(bits.astype(bool))
+class MaskBuffers:
+    """Token masks of a batch, allocated once: llguidance writes each row's bitmask in place and
+    ``allowed`` unpacks it into a bool view without a per-step allocation of its own."""
+
+    def __init__(self, batch: int, gtok: GrammarTokenizer) -> None:
+        self.vocab = gtok.vocab_size
+        self.bitmask = llguidance.torch.allocate_token_bitmask(batch, self.vocab)
+        words = self.bitmask.shape[1]
+        self._bit = (torch.ones(32, dtype=torch.int64) << torch.arange(32)).to(torch.int32)  # bit 31 wraps: fine for &
+        self._bits = torch.empty((batch, words, 32), dtype=torch.int32)
+        self._allowed = torch.empty((batch, words * 32), dtype=torch.bool)
+        self.work = torch.empty((batch, self.vocab), dtype=torch.float32)
+        self.minus_inf = torch.tensor(float("-inf"))
+
+    def allowed(self, row: int, matcher: llguidance.LLMatcher) -> torch.Tensor:
+        """Bool [vocab] view: the tokens ``matcher`` allows now (valid until the next call for ``row``)."""
+        llguidance.torch.fill_next_token_bitmask(matcher, self.bitmask, row)
+        bits = self._bits[row]
+        torch.bitwise_and(self.bitmask[row, :, None], self._bit, out=bits)
+        allowed = self._allowed[row]
+        torch.ne(bits.view(-1), 0, out=allowed)
+        return allowed[: self.vocab]
 
 
 class _SceneState:
@@ -156,29 +176,29 @@ class _SceneState:
                 self._append(t, 0.0)
         return forced
 
-    def allowed(self) -> torch.Tensor:
-        mask = _unpack_mask(self.matcher.compute_bitmask(), self.gtok.vocab_size)
-        if self.closing and len(self.gtok.closing_ids):
-            closers = torch.zeros_like(mask)
-            closers[self.gtok.closing_ids] = mask[self.gtok.closing_ids]
+    def allowed(self, masks: MaskBuffers) -> torch.Tensor:
+        mask = masks.allowed(self.index, self.matcher)
+        if self.closing:
+            closers = mask & self.gtok.closing_tokens
             if closers.any():
-                mask = closers
+                return closers
         return mask
 
-    def sample(self, logits: torch.Tensor) -> int:
-        mask = self.allowed()
+    def sample(self, logits: torch.Tensor, masks: MaskBuffers) -> int:
+        """Pick the next token from ``logits`` under the grammar (greedy, or by temperature and top-p)."""
+        mask = self.allowed(masks)
         if not mask.any():
             raise RuntimeError("grammar allows no token")
-        logits = logits.float()[: mask.numel()]
-        if logits.numel() < mask.numel():
-            mask = mask[: logits.numel()]
-        logits = logits.masked_fill(~mask, float("-inf"))
-        if self.options.temperature > 0:
-            logits = logits / self.options.temperature
-        logprobs = torch.log_softmax(logits, dim=-1)
+        vocab = min(logits.numel(), mask.numel())
+        mask = mask[:vocab]
+        work = masks.work[self.index, :vocab]
+        torch.where(mask, logits[:vocab].float(), masks.minus_inf, out=work)
         if self.options.temperature <= 0:
-            token = int(torch.argmax(logprobs))
+            token = int(torch.argmax(work))
+            logprob = float(work[token] - torch.logsumexp(work, 0))
         else:
+            work /= self.options.temperature
+            logprobs = torch.log_softmax(work, dim=-1)
             probs = logprobs.exp()
             if self.options.top_p < 1.0:
                 sorted_probs, order = torch.sort(probs, descending=True)
@@ -186,9 +206,10 @@ class _SceneState:
                 keep[0] = True
                 probs = torch.zeros_like(probs).scatter(0, order[keep], sorted_probs[keep])
             token = int(torch.multinomial(probs, 1, generator=self.generator))
+            logprob = float(logprobs[token])
         if not self.matcher.consume_token(token):
             raise RuntimeError(f"grammar rejected a token it allowed: {self.matcher.get_error()}")
-        self._append(token, float(logprobs[token]))
+        self._append(token, logprob)
         return token
 
     def _append(self, token: int, logprob: float) -> None:
@@ -229,19 +250,99 @@ class _SceneState:
             yield DecodeEvent("relationship", {"relationship": rel.model_dump(), "confidence": conf}, self.index)
 
 
-def _mask_or_none(mask: torch.Tensor) -> torch.Tensor | None:
-    return None if bool(mask.all()) else mask
-
-
 def _left_pad(embeds: Sequence[torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+    """[B, T, H] prompts left-padded to the longest, and [B, T] bool: which slots are real."""
     longest = max(e.shape[0] for e in embeds)
     hidden = embeds[0].shape[1]
     out = embeds[0].new_zeros((len(embeds), longest, hidden))
-    mask = torch.zeros((len(embeds), longest), dtype=torch.long, device=embeds[0].device)
+    filled = torch.zeros((len(embeds), longest), dtype=torch.bool, device=embeds[0].device)
     for i, e in enumerate(embeds):
         out[i, longest - e.shape[0] :] = e
-        mask[i, longest - e.shape[0] :] = 1
-    return out, mask
+        filled[i, longest - e.shape[0] :] = True
+    return out, filled
+
+
+class HFForward:
+    """The same interface as ``StaticKVDecoder`` over the HF forward and a ``DynamicCache``.
+
+    For decoders the static cache does not reproduce (sliding-window layers, non-Qwen2 models)
+    and for comparing against it.
+    """
+
+    def __init__(self, llm, batch: int) -> None:
+        self.llm = llm
+        self.batch = batch
+        self.cache = DynamicCache()
+        self.mask: torch.Tensor | None = None  # [B, slots] long, None while every slot is real
+        self.length = 0
+
+    def forward(self, positions, filled, input_ids=None, inputs_embeds=None, last=None) -> torch.Tensor:
+        width = positions.shape[1]
+        device = positions.device
+        if filled is not None or self.mask is not None:
+            step = torch.ones((self.batch, width), dtype=torch.long, device=device) if filled is None else filled.long()
+            if self.mask is None:
+                self.mask = torch.ones((self.batch, self.length), dtype=torch.long, device=device)
+            self.mask = torch.cat([self.mask, step], dim=1)
+            if bool(self.mask.all()):
+                self.mask = None
+        self.length += width
+        # An all-ones mask is dropped: transformers then takes its causal fast path instead of
+        # building a 4-D mask every step (a third of the step time for small models).
+        logits = self.llm(
+            input_ids=input_ids,
+            inputs_embeds=inputs_embeds,
+            attention_mask=self.mask,
+            position_ids=positions,
+            cache=self.cache,
+            use_cache=True,
+        ).logits
+        if last is None:
+            return logits[:, -1]
+        return logits[torch.arange(self.batch, device=device), last]
+
+
+def use_static_kv(llm) -> bool:
+    """The static KV cache unless ``GRAPHWRIT3R_STATIC_KV=0`` or the model is not a plain Qwen2."""
+    return os.environ.get("GRAPHWRIT3R_STATIC_KV", "1") != "0" and supports_static_kv(llm)
+
+
+class _StepInputs:
+    """Token ids, positions and fill masks of the step forwards, in buffers reused every step."""
+
+    def __init__(self, batch: int, pad_token_id: int, width: int = 64) -> None:
+        self.batch = batch
+        self.pad = pad_token_id
+        self._allocate(width)
+
+    def _allocate(self, width: int) -> None:
+        self.ids = np.empty((self.batch, width), dtype=np.int64)
+        self.positions = np.empty((self.batch, width), dtype=np.int64)
+        self.filled = np.empty((self.batch, width), dtype=bool)
+        self.ramp = np.arange(width, dtype=np.int64)
+
+    def fill(self, feeds: list[list[int]], next_position: np.ndarray) -> tuple[int, bool]:
+        """Write ``feeds`` (row i's tokens) left-aligned; returns the width and whether every row is full."""
+        width = max(len(f) for f in feeds)
+        if width > self.ids.shape[1]:
+            self._allocate(2 * width)
+        self.positions[:, :width] = next_position[:, None] + self.ramp[:width]
+        full = True
+        for i, f in enumerate(feeds):
+            n = len(f)
+            self.ids[i, :n] = f
+            if n < width:
+                full = False
+                self.ids[i, n:width] = self.pad
+            self.filled[i, :n] = True
+            self.filled[i, n:width] = False
+        return width, full
+
+    def tensors(self, width: int, full: bool, device) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
+        ids = torch.from_numpy(self.ids[:, :width]).to(device)
+        positions = torch.from_numpy(self.positions[:, :width]).to(device)
+        filled = None if full else torch.from_numpy(self.filled[:, :width]).to(device)
+        return ids, positions, filled
 
 
 @torch.inference_mode()
@@ -253,24 +354,36 @@ def decode(
     pad_token_id: int,
     should_stop: Callable[[], bool] | None = None,
     progress_every: int = 16,
+    static_kv: bool | None = None,
 ) -> Iterator[DecodeEvent | tuple[int, DecodeResult]]:
-    """Decode all requests together; yields events, and ``(index, DecodeResult)`` as each scene ends."""
+    """Decode all requests together; yields events, and ``(index, DecodeResult)`` as each scene ends.
+
+    ``static_kv``: the preallocated KV cache (``model/static_kv.py``) or the HF forward; None
+    picks by ``use_static_kv``.
+    """
     states = [_SceneState(i, r, gtok) for i, r in enumerate(requests)]
+    batch = len(states)
     embed = llm.get_input_embeddings()
     device = embed.weight.device
-    inputs, mask = _left_pad([r.prompt_embeds.to(device=device, dtype=embed.weight.dtype) for r in requests])
-    positions = (mask.cumsum(1) - 1).clamp(min=0)
-    next_position = mask.sum(1)
-    cache = DynamicCache()
-    # An all-ones mask is dropped: transformers then takes its causal fast path instead of
-    # building a 4-D mask every step (a third of the step time for small models).
-    out = llm(inputs_embeds=inputs, attention_mask=_mask_or_none(mask), position_ids=positions, cache=cache, use_cache=True)
-    last_logits = out.logits[:, -1, :]
-    reported = [0] * len(states)
+    inputs, filled = _left_pad([r.prompt_embeds.to(device=device, dtype=embed.weight.dtype) for r in requests])
+    if static_kv is None:
+        static_kv = use_static_kv(llm)
+    if static_kv:
+        budget = max(min(r.options.max_new_tokens, 1024) for r in requests)
+        forward = StaticKVDecoder(llm, batch, inputs.shape[1] + budget + 64)
+    else:
+        forward = HFForward(llm, batch)
+    positions = (filled.long().cumsum(1) - 1).clamp(min=0)
+    next_position = filled.sum(1).cpu().numpy()
+    masks = MaskBuffers(batch, gtok)
+    steps = _StepInputs(batch, pad_token_id)
+    last_logits = forward.forward(positions, None if bool(filled.all()) else filled, inputs_embeds=inputs)
+    reported = [0] * batch
     while True:
         if should_stop is not None and should_stop():
             raise GenerationCancelled("generation cancelled")
         feeds: list[list[int]] = []
+        logits = last_logits.cpu()
         for i, state in enumerate(states):
             if state.finished:
                 feeds.append([])
@@ -281,7 +394,7 @@ def decode(
                     state.finished = True
                     state.result.stop_reason = "max_new_tokens"
                 else:
-                    tokens = [state.sample(last_logits[i])]
+                    tokens = [state.sample(logits[i], masks)]
                     tokens += state.forced_tokens()
             feeds.append(tokens)
             yield from state.closed_elements()
@@ -291,24 +404,11 @@ def decode(
             if state.finished:
                 state.result.text = state.data.decode("utf-8", errors="replace")
                 yield (i, state.result)
-        width = max(len(f) for f in feeds)
-        if width == 0 or all(s.finished for s in states):
+        if all(s.finished for s in states) or not any(feeds):
             break  # the tokens that closed the last scene need no forward
-        ids = torch.full((len(states), width), pad_token_id, dtype=torch.long)
-        step_mask = torch.zeros((len(states), width), dtype=torch.long)
-        for i, f in enumerate(feeds):
-            ids[i, : len(f)] = torch.tensor(f, dtype=torch.long)
-            step_mask[i, : len(f)] = 1
-        step_pos = next_position.cpu()[:, None] + torch.arange(width)[None, :]
-        lengths = step_mask.sum(1)
-        next_position = next_position + lengths.to(next_position.device)
-        mask = torch.cat([mask, step_mask.to(device)], dim=1)
-        out = llm(
-            input_ids=ids.to(device),
-            attention_mask=_mask_or_none(mask),
-            position_ids=step_pos.to(device),
-            cache=cache,
-            use_cache=True,
-        )
-        gather = (lengths - 1).clamp(min=0).to(device)
-        last_logits = out.logits[torch.arange(len(states), device=device), gather, :]
+        width, full = steps.fill(feeds, next_position)
+        lengths = np.fromiter((len(f) for f in feeds), dtype=np.int64, count=batch)
+        next_position += lengths
+        ids, step_positions, step_filled = steps.tensors(width, full, device)
+        last = None if full else torch.from_numpy((lengths - 1).clip(min=0)).to(device)
+        last_logits = forward.forward(step_positions, step_filled, input_ids=ids, last=last)
