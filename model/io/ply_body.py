@@ -1,7 +1,8 @@
 """Reading PLY element bodies into numpy structured arrays.
 
-Binary bodies are read with ``np.fromfile`` on the exact byte range of each needed element (no
-per-row Python), after checking the range lies inside the file. Elements that are not needed
+Binary bodies are memory-mapped on the exact byte range of each needed element (no per-row
+Python, no copy until the converters read what they use), after checking the range lies inside
+the file. Elements that are not needed
 are skipped: fixed-size ones by arithmetic, list-bearing ones (e.g. ``face``) by walking their
 length prefixes, which is only necessary when a needed element comes after them.
 """
@@ -16,7 +17,6 @@ from graphwrit3r.model.io.errors import ScanErrorCode, scan_error
 from graphwrit3r.model.io.ply_header import PlyElement, PlyEncoding, PlyHeader
 
 MAX_WALKED_LIST_ROWS = 5_000_000  # rows of a variable-length list element we walk to skip it
-CHUNK_BYTES = 32 << 20  # slice size when only some properties of a large element are kept
 
 
 def _truncated(element: str, needed: int, available: int):
@@ -85,44 +85,24 @@ def _list_element_bytes(path: str | os.PathLike, element: PlyElement, header: Pl
     return pos
 
 
-def _read_rows(
-    path: str | os.PathLike, element: PlyElement, header: PlyHeader, offset: int, keep: set[str] | None
-) -> np.ndarray:
-    """Rows of one fixed-size element in native byte order.
+def _read_rows(path: str | os.PathLike, element: PlyElement, header: PlyHeader, offset: int) -> np.ndarray:
+    """Rows of one fixed-size element as a read-only memory map of the file, in the file's byte order.
 
-    With ``keep`` naming a subset of the properties and a large element, the body is read in
-    slices and only those properties are retained, so peak memory follows what is needed (a 3DGS
-    PLY has ~60 properties of which 14 are used) rather than the file size.
+    Nothing is copied here: the converters in ``ply_scan`` read the properties they use straight
+    from the map into their output arrays (one vectorised pass each), so neither the whole body
+    nor the unused properties of a 3DGS PLY (~60 of which 14 are used) are ever held in memory.
     """
     dtype = element.dtype(header.encoding)
-    native = dtype.newbyteorder("=")
-    names = [p.name for p in element.properties if keep is None or p.name in keep]
-    size = element.count * element.row_bytes()
     if element.count == 0:
-        return np.empty(0, native)
-    if len(names) == len(element.properties) or size <= CHUNK_BYTES:
-        rows = np.fromfile(path, dtype, count=element.count, offset=offset)
-        return rows.astype(native) if header.encoding == PlyEncoding.BINARY_BE else rows
-    packed = np.dtype([(name, native.fields[name][0]) for name in names])
-    out = np.empty(element.count, packed)
-    step = max(1, CHUNK_BYTES // element.row_bytes())
-    with open(path, "rb") as f:
-        f.seek(offset)
-        for start in range(0, element.count, step):
-            chunk = np.fromfile(f, dtype, count=min(step, element.count - start))
-            out[start : start + chunk.shape[0]] = chunk[names]
-    return out
+        return np.empty(0, dtype)
+    # asarray: a plain ndarray view, so no np.memmap subclass leaks into what is derived from it
+    return np.asarray(np.memmap(path, dtype, mode="r", offset=offset, shape=(element.count,)))
 
 
 def read_binary_elements(
-    path: str | os.PathLike, header: PlyHeader, wanted: set[str], file_size: int,
-    keep: dict[str, set[str]] | None = None,
+    path: str | os.PathLike, header: PlyHeader, wanted: set[str], file_size: int
 ) -> dict[str, np.ndarray]:
-    """Structured arrays (native byte order) for the ``wanted`` elements of a binary PLY.
-
-    ``keep`` optionally names, per element, the properties the caller will use; others may be
-    dropped while reading (see :func:`_read_rows`).
-    """
+    """Read-only structured arrays, mapped from the file in its byte order, for the ``wanted`` elements."""
     out: dict[str, np.ndarray] = {}
     offset = header.header_bytes
     remaining = set(wanted) & {e.name for e in header.elements}
@@ -146,7 +126,7 @@ def read_binary_elements(
                     f"(at least {excess // element.row_bytes()} more rows than declared)",
                     element=element.name, declared=element.count, excess_bytes=excess,
                 )
-            out[element.name] = _read_rows(path, element, header, offset, (keep or {}).get(element.name))
+            out[element.name] = _read_rows(path, element, header, offset)
             remaining.discard(element.name)
         offset += size
     return out

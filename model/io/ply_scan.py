@@ -47,19 +47,6 @@ def needed_elements(fmt: str) -> set[str]:
     return {"chunk", "vertex"} if fmt == FORMAT_PLY_SUPERSPLAT else {"vertex"}
 
 
-def needed_properties(fmt: str, header: PlyHeader) -> dict[str, set[str]]:
-    """Per element, the properties the converters below read (others can be skipped)."""
-    if fmt == FORMAT_PLY_SUPERSPLAT:
-        return {"vertex": set(PACKED_PROPERTIES)}
-    if fmt == FORMAT_PLY_3DGS:
-        return {"vertex": {"x", "y", "z", *GAUSSIAN_PROPERTIES}}
-    vertex = header.element("vertex")
-    names = set(vertex.property_names()) if vertex else set()
-    wanted = {"x", "y", "z", *NORMAL_NAMES}
-    color = next((c for c in COLOR_NAME_SETS if names.issuperset(c)), ())
-    return {"vertex": wanted.union(color)}
-
-
 def count_sh_rest(header: PlyHeader) -> int:
     vertex = header.element("vertex")
     return sum(1 for name in (vertex.property_names() if vertex else []) if name.startswith("f_rest_"))
@@ -108,18 +95,18 @@ def _colors(rows: np.ndarray, names: tuple[str, str, str], notes: list[str]) -> 
     block = _adjacent_block(rows, names)
     if block is None:
         block = np.stack([rows[name] for name in names], axis=1)
-    out = block.astype(np.float32)
-    if kind.kind == "f":
-        finite = out[np.isfinite(out)] if not np.isfinite(out.max()) else out
-        if finite.size and finite.max() > 1.0:  # some tools write 0..255 as floats
-            out *= np.float32(1.0 / 255.0)
-            notes.append("float colours above 1 interpreted as 0..255")
-        np.clip(out, 0.0, 1.0, out=out)
-    else:
+    if kind.kind != "f":
         top = 65535.0 if kind.itemsize >= 2 and kind.kind == "u" else 255.0
-        out *= np.float32(1.0 / top)
+        out = np.multiply(block, np.float32(1.0 / top), dtype=np.float32)  # cast and scale in one pass
         if kind.kind == "i" or kind.itemsize > 2:
             np.clip(out, 0.0, 1.0, out=out)
+        return out
+    out = block.astype(np.float32)
+    finite = out[np.isfinite(out)] if not np.isfinite(out.max()) else out
+    if finite.size and finite.max() > 1.0:  # some tools write 0..255 as floats
+        out *= np.float32(1.0 / 255.0)
+        notes.append("float colours above 1 interpreted as 0..255")
+    np.clip(out, 0.0, 1.0, out=out)
     return out
 
 

@@ -29,7 +29,6 @@ from graphwrit3r.model.io.ply_scan import (
     gaussians_from_3dgs,
     gaussians_from_supersplat,
     needed_elements,
-    needed_properties,
     point_cloud_from_vertex,
 )
 from graphwrit3r.model.io.splat_format import SPLAT_RECORD, decode_splat_bytes
@@ -134,7 +133,7 @@ def _read_ply(path: Path, size: int, fmt: str, limits: ReadLimits) -> PointCloud
         body = _read_head(path, size)[header.header_bytes :]
         elements = read_ascii_elements(body, header, wanted)
     else:
-        elements = read_binary_elements(path, header, wanted, size, keep=needed_properties(fmt, header))
+        elements = read_binary_elements(path, header, wanted, size)
     if fmt == FORMAT_PLY_SUPERSPLAT:
         sh = header.element("sh")
         if sh is not None and sh.count != elements["vertex"].shape[0]:

@@ -127,14 +127,15 @@ def test_crlf_header(tmp_path):
     np.testing.assert_array_equal(read_point_cloud(tmp_path / "a.ply").xyz, np.ones((2, 3)))
 
 
-def test_sliced_reading_keeps_only_used_properties(tmp_path, monkeypatch, make_splat):
-    """Large elements are read in slices keeping only used columns; results must be identical."""
-    import graphwrit3r.model.io.ply_body as ply_body
+def test_mapped_reading_returns_plain_arrays_that_outlive_the_file(tmp_path, make_splat):
+    """Bodies are memory-mapped; what the reader returns is copied out (plain arrays, file deletable)."""
     from graphwrit3r.model.io import write_gaussians_ply
 
     splat = make_splat(3000, seed=9)
     write_gaussians_ply(tmp_path / "g.ply", splat, sh_degree=3)
     whole = read_gaussians(tmp_path / "g.ply")
+    again = read_gaussians(tmp_path / "g.ply")
+    (tmp_path / "g.ply").unlink()
     rows = np.zeros(700, [("x", ">f4"), ("y", ">f4"), ("z", ">f4"), ("intensity", ">f8"), ("red", "u1"),
                           ("green", "u1"), ("blue", "u1")])
     rows["x"] = np.arange(700)
@@ -142,11 +143,13 @@ def test_sliced_reading_keeps_only_used_properties(tmp_path, monkeypatch, make_s
     props = [("float", "x"), ("float", "y"), ("float", "z"), ("double", "intensity"), ("uchar", "red"),
              ("uchar", "green"), ("uchar", "blue")]
     _write(tmp_path / "be.ply", props, rows, fmt="binary_big_endian")
-    monkeypatch.setattr(ply_body, "CHUNK_BYTES", 1000)
-    sliced = read_gaussians(tmp_path / "g.ply")
     for attr in ("xyz", "rgb", "opacity", "scale", "quat"):
-        np.testing.assert_array_equal(getattr(sliced, attr), getattr(whole, attr))
-    assert any("45 higher-order" in note for note in sliced.report.notes)
+        value = getattr(whole, attr)
+        assert type(value) is np.ndarray and value.flags.writeable and value.dtype == np.float32
+        assert not isinstance(value.base, np.memmap)
+        np.testing.assert_array_equal(value, getattr(again, attr))
+    np.testing.assert_allclose(whole.xyz, splat.xyz, rtol=1e-6)
+    assert any("45 higher-order" in note for note in whole.report.notes)
     pc = read_point_cloud(tmp_path / "be.ply")
     np.testing.assert_array_equal(pc.xyz[:, 0], np.arange(700))
     np.testing.assert_allclose(pc.rgb[:, 2], 0.2)
