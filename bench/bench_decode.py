@@ -13,6 +13,8 @@ Without ``--model`` it uses the bundled default checkpoint, or a tiny random one
   objects (the default) against after the objects in one pass, and the model's trained words
   against free text; seconds per scene (best of 3 rounds, the order turned each round), against
   the single-pass free-text decode.
+* loops: decode ms/token of the loop before the static KV cache (loaded from git) against this one on
+  the same prompts, and this one with the old loop's thread count.
 * Qwen2.5-0.5B shape (random weights, bf16 on CPU): our grammar loop vs plain ``model.generate``
   (greedy, same prompt embeddings, no grammar, as many new tokens as ours emitted), ms per emitted token.
 Prints a table and writes ``bench/results/bench_decode.json``.
@@ -21,10 +23,14 @@ Prints a table and writes ``bench/results/bench_decode.json``.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
+import os
+import subprocess
 import tempfile
 import time
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import torch
@@ -33,7 +39,8 @@ from transformers import DynamicCache
 
 from graphwrit3r.model import GraphWriter
 from graphwrit3r.model.checkpoint import default_model_dir
-from graphwrit3r.model.decoding import DecodeRequest, decode
+from graphwrit3r.model.decoding import DecodeRequest, decode, decode_threads
+from graphwrit3r.model.static_kv import StaticKVDecoder
 from graphwrit3r.schemas import GenerateOptions
 
 RESULTS = Path(__file__).resolve().parent / "results" / "bench_decode.json"
@@ -49,21 +56,46 @@ def load_writer(model: str | None) -> GraphWriter:
     return GraphWriter.from_pretrained(make_random_checkpoint(Path(tempfile.mkdtemp()) / "tiny"), device="cpu")
 
 
+OLD_LOOP_REF = "78391ce"  # the decode loop before the static KV cache, loaded from git for the comparison
+
+
+def old_decoding(ref: str = OLD_LOOP_REF) -> ModuleType:
+    """``model/decoding.py`` as of ``ref``, imported from git as its own module (the baseline loop)."""
+    root = Path(__file__).resolve().parents[1]
+    source = subprocess.run(["git", "show", f"{ref}:model/decoding.py"], cwd=root, check=True,
+                            capture_output=True, text=True).stdout
+    path = Path(tempfile.mkdtemp()) / "old_decoding.py"
+    path.write_text(source)
+    spec = importlib.util.spec_from_file_location("old_decoding", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 @torch.inference_mode()
 def replay(llm, prompt: torch.Tensor, widths: list[int], tokens: list[int]) -> float:
-    """Seconds for prefill + the same forwards as the constrained run, without grammar or sampling."""
-    start = time.perf_counter()
-    cache = DynamicCache()
-    out = llm(inputs_embeds=prompt[None], cache=cache, use_cache=True)
-    pos = prompt.shape[0]
-    k = 0
-    for w in widths:
-        ids = torch.tensor([tokens[k : k + w]])
-        out = llm(input_ids=ids, position_ids=torch.arange(pos, pos + w)[None], cache=cache, use_cache=True)
-        torch.argmax(out.logits[0, -1])
-        pos += w
-        k += w
-    return time.perf_counter() - start
+    """Seconds for prefill + the same forwards as the constrained run, without grammar or sampling.
+
+    Through the same static-KV forward and thread setting as the loop, so the difference is the grammar's.
+    """
+    threads = decode_threads(llm)
+    before = torch.get_num_threads()
+    torch.set_num_threads(threads or before)
+    try:
+        start = time.perf_counter()
+        forward = StaticKVDecoder(llm, 1, prompt.shape[0] + sum(widths) + 64)
+        forward.forward(torch.arange(prompt.shape[0])[None], None, inputs_embeds=prompt[None])
+        pos = prompt.shape[0]
+        k = 0
+        for w in widths:
+            ids = torch.tensor([tokens[k : k + w]])
+            logits = forward.forward(torch.arange(pos, pos + w)[None], None, input_ids=ids)
+            torch.argmax(logits[0])
+            pos += w
+            k += w
+        return time.perf_counter() - start
+    finally:
+        torch.set_num_threads(before)
 
 
 def constrained_run(writer: GraphWriter, scene, options: GenerateOptions) -> dict:
@@ -74,16 +106,14 @@ def constrained_run(writer: GraphWriter, scene, options: GenerateOptions) -> dic
         prompt = writer.prompt.embeds(writer.model, writer.model.project(enc))
     widths: list[int] = []
     llm = writer.model.llm
-    original = llm.forward
+    original = StaticKVDecoder.forward
 
-    def recording_forward(*args, **kwargs):
-        if "input_ids" in kwargs and kwargs["input_ids"] is not None:
-            mask = kwargs.get("attention_mask")
-            width = kwargs["input_ids"].shape[1]
-            widths.append(width if mask is None else int(mask[0, -width:].sum()))
-        return original(*args, **kwargs)
+    def recording_forward(self, positions, filled, input_ids=None, inputs_embeds=None, last=None):
+        if input_ids is not None:
+            widths.append(input_ids.shape[1] if filled is None else int(filled[0].sum()))
+        return original(self, positions, filled, input_ids, inputs_embeds, last)
 
-    llm.forward = recording_forward
+    StaticKVDecoder.forward = recording_forward
     try:
         t0 = time.perf_counter()
         prefill_start = time.perf_counter()
@@ -99,12 +129,57 @@ def constrained_run(writer: GraphWriter, scene, options: GenerateOptions) -> dic
                 result = item[1]
         constrained = time.perf_counter() - t0
     finally:
-        llm.forward = original
+        StaticKVDecoder.forward = original
     ids = writer.tokenizer.encode(result.text, add_special_tokens=False)
     widths = [w for w in widths if w > 0]
     replay_s = replay(llm, prompt, widths, ids + [writer.config.pad_token_id] * (sum(widths) - len(ids)))
     return {"tokens": result.tokens, "forwards": len(widths), "prefill_ms": prefill * 1000, "prompt_tokens": prompt.shape[0],
             "constrained_s": constrained, "replay_s": replay_s}
+
+
+def loop_comparison(writer: GraphWriter, scenes, options: GenerateOptions, threads: int, rounds: int = 2) -> dict:
+    """ms per token of today's loop (git ``OLD_LOOP_REF``) vs this loop on the same prompts, best of ``rounds`` turned.
+
+    "new, N threads" pins the thread count to the old loop's, so the static cache's share and the
+    thread policy's share of the speed-up are told apart. Greedy, so all three write the same text.
+    """
+    old = old_decoding()
+    llm = writer.model.llm
+    prompts = []
+    with torch.inference_mode():
+        for scene in scenes:
+            prepared = writer.prepare(scene.point_cloud, None)
+            prompts.append(writer.prompt.embeds(writer.model, writer.model.project(writer.model.encode([prepared])[0])))
+
+    def run(module_decode, request_type):
+        def go():
+            out = []
+            for prompt in prompts:
+                for item in module_decode(llm, writer.grammar_tokenizer, [request_type(prompt, options)],
+                                          pad_token_id=writer.config.pad_token_id):
+                    if isinstance(item, tuple):
+                        out.append(item[1])
+            return out
+        return go
+
+    def pinned():
+        previous = os.environ.get("GRAPHWRIT3R_DECODE_THREADS")
+        os.environ["GRAPHWRIT3R_DECODE_THREADS"] = str(threads)
+        try:
+            return run(decode, DecodeRequest)()
+        finally:
+            if previous is None:
+                del os.environ["GRAPHWRIT3R_DECODE_THREADS"]
+            else:
+                os.environ["GRAPHWRIT3R_DECODE_THREADS"] = previous
+
+    runs = {"old loop": run(old.decode, old.DecodeRequest), "new loop": run(decode, DecodeRequest),
+            f"new loop, {threads} threads": pinned}
+    best, results = best_of_turned(runs, rounds)
+    tokens = sum(r.tokens for r in results["old loop"])
+    same = all([r.text for r in results[name]] == [r.text for r in results["old loop"]] for name in runs)
+    return {"tokens": tokens, "same_text": same,
+            "ms_per_token": {name: best[name] * 1000 / max(tokens, 1) for name in runs}}
 
 
 def qwen_comparison(tokens: int, prompt_len: int) -> dict:
@@ -160,6 +235,20 @@ def variant_runs(writer: GraphWriter, scenes, options: GenerateOptions, rounds: 
     }
 
 
+def print_loops(writer: GraphWriter, runs: list[dict], constrained: float, replayed: float, loops: dict) -> None:
+    tokens = sum(r["tokens"] for r in runs)
+    print(f"model {writer.info.name}: {tokens / len(runs):.0f} tokens/scene in "
+          f"{np.mean([r['forwards'] for r in runs]):.0f} forwards, prompt {np.mean([r['prompt_tokens'] for r in runs]):.0f} tokens")
+    print(f"{'decode ms/token, replay without grammar':<44}{replayed * 1000 / tokens:>12.2f}{1.0:>10.2f}")
+    print(f"{'decode ms/token, with grammar':<44}{constrained * 1000 / tokens:>12.2f}{constrained / replayed:>10.2f}")
+    old_ms = loops["ms_per_token"]["old loop"]
+    for name, ms in loops["ms_per_token"].items():
+        print(f"{'decode ms/token, ' + name:<44}{ms:>12.2f}{old_ms / ms:>10.2f}x faster")
+    print(f"same text from all loops: {loops['same_text']}")
+    RESULTS.with_name("bench_decode_loops.json").write_text(json.dumps(
+        {"grammar_overhead_fraction": (constrained - replayed) / replayed, "loops": loops}, indent=1))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--model")
@@ -167,6 +256,8 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--skip-qwen", action="store_true")
     parser.add_argument("--qwen-tokens", type=int, default=48)
+    parser.add_argument("--loops-only", action="store_true",
+                        help="only the grammar overhead and the old-vs-new loop comparison (a few minutes)")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     writer = load_writer(args.model)
@@ -178,6 +269,9 @@ def main() -> None:
     constrained = sum(r["constrained_s"] for r in runs)
     replayed = sum(r["replay_s"] for r in runs) - sum(r["prefill_ms"] for r in runs) / 1000
     overhead = (constrained - replayed) / replayed
+    if args.loops_only:
+        print_loops(writer, runs, constrained, replayed, loop_comparison(writer, scenes[: args.scenes], options, args.threads))
+        return
     in_turn = []  # (wall seconds, stage timings) of each scene decoded on its own: the stages and the batching baseline
     for s in scenes:
         t0 = time.perf_counter()
@@ -192,6 +286,7 @@ def main() -> None:
         batched = b / (time.perf_counter() - t0)
         batching[b] = {"one_by_one": b / sum(wall for wall, _ in in_turn[:b]), "batched": batched}
     variants = variant_runs(writer, scenes[: args.scenes], options)
+    loops = loop_comparison(writer, scenes[: args.scenes], options, args.threads)
     report = {
         "model": writer.info.model_dump(),
         "tokens_per_scene": float(tokens.mean()),
@@ -204,6 +299,7 @@ def main() -> None:
         "stage_ms": stage_ms,
         "scenes_per_s": batching,
         "variants": variants,
+        "loops": loops,
     }
     if not args.skip_qwen:
         report["qwen2.5_0.5b_bf16"] = qwen_comparison(args.qwen_tokens, prompt_len=256)
@@ -224,6 +320,9 @@ def main() -> None:
     for name, v in variants.items():
         print(f"{'s/scene, ' + name:<44}{v['s_per_scene']:>12.3f}{v['s_per_scene'] / first:>10.2f}"
               f"   ({v['relationships_per_scene']:.1f} relationships)")
+    old_ms = loops["ms_per_token"]["old loop"]
+    for name, ms in loops["ms_per_token"].items():
+        print(f"{'decode ms/token, ' + name:<44}{ms:>12.2f}{old_ms / ms:>10.2f}x faster")
     if "qwen2.5_0.5b_bf16" in report:
         q = report["qwen2.5_0.5b_bf16"]
         print(f"{'Qwen2.5-0.5B bf16: model.generate ms/token':<44}{q['generate_ms_per_token']:>12.1f}{1.0:>10.2f}")

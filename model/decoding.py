@@ -307,6 +307,25 @@ def use_static_kv(llm) -> bool:
     return os.environ.get("GRAPHWRIT3R_STATIC_KV", "1") != "0" and supports_static_kv(llm)
 
 
+SMALL_DECODER_PARAMETERS = 20_000_000
+
+
+def decode_threads(llm) -> int | None:
+    """Intra-op threads for decoding on CPU, or None to leave torch's setting alone.
+
+    ``GRAPHWRIT3R_DECODE_THREADS`` (0: leave alone) overrides. By default a small decoder on CPU
+    decodes on one thread: its per-step matrices are too small to split, and on a loaded machine
+    a second OpenMP thread waiting for a busy core made steps 20x slower (``bench/bench_decode.py``).
+    """
+    setting = os.environ.get("GRAPHWRIT3R_DECODE_THREADS")
+    if setting is not None:
+        return int(setting) or None
+    weight = llm.get_input_embeddings().weight
+    if weight.device.type != "cpu":
+        return None
+    return 1 if sum(p.numel() for p in llm.parameters()) < SMALL_DECODER_PARAMETERS else None
+
+
 class _StepInputs:
     """Token ids, positions and fill masks of the step forwards, in buffers reused every step."""
 
@@ -359,8 +378,19 @@ def decode(
     """Decode all requests together; yields events, and ``(index, DecodeResult)`` as each scene ends.
 
     ``static_kv``: the preallocated KV cache (``model/static_kv.py``) or the HF forward; None
-    picks by ``use_static_kv``.
+    picks by ``use_static_kv``. Runs on ``decode_threads(llm)`` threads, restored when it ends.
     """
+    threads = decode_threads(llm)
+    before = torch.get_num_threads()
+    if threads is not None:
+        torch.set_num_threads(threads)
+    try:
+        yield from _decode(llm, gtok, requests, pad_token_id, should_stop, progress_every, static_kv)
+    finally:
+        torch.set_num_threads(before)
+
+
+def _decode(llm, gtok, requests, pad_token_id, should_stop, progress_every, static_kv):
     states = [_SceneState(i, r, gtok) for i, r in enumerate(requests)]
     batch = len(states)
     embed = llm.get_input_embeddings()
