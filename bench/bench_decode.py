@@ -27,6 +27,7 @@ import importlib.util
 import json
 import os
 import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -68,6 +69,7 @@ def old_decoding(ref: str = OLD_LOOP_REF) -> ModuleType:
     path.write_text(source)
     spec = importlib.util.spec_from_file_location("old_decoding", path)
     module = importlib.util.module_from_spec(spec)
+    sys.modules["old_decoding"] = module  # dataclasses look their module up there
     spec.loader.exec_module(module)
     return module
 
