@@ -16,7 +16,7 @@ def test_bench_gpu_tiny_runs_every_stage(tmp_path, monkeypatch):
     module = importlib.util.module_from_spec(spec)
     monkeypatch.setitem(sys.modules, "bench_gpu", module)
     spec.loader.exec_module(module)
-    report = module.main(["--tiny", "--voxels", "300", "--tokens", "8", "--batches", "1,2", "--batch-tokens", "16",
+    report = module.main(["--tiny", "--voxels", "300", "--tokens", "16", "--batches", "1,2", "--batch-tokens", "16",
                           "--out", str(tmp_path)])
     written = json.loads((tmp_path / "bench_gpu.json").read_text())
     room = written["room"]
