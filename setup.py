@@ -15,7 +15,7 @@ PACKAGE_DIRS = {
 }
 
 PACKAGE_DATA = {
-    "graphwrit3r.schemas": ["json/*.json", "vocab/*.txt"],
+    "graphwrit3r.schemas": ["json/*.json", "vocab/*.txt", "vocab/*.csv"],
     "graphwrit3r.model": ["weights/default/*"],
     "graphwrit3r.server": ["static/*", "static/**/*"],
 }

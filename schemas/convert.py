@@ -2,12 +2,18 @@
 
 3DSSG (Wald et al., CVPR 2020) ships two files; we read and write the same shapes::
 
-    objects.json       {"scans": [{"scan": ID, "objects": [{"id": "1", "label": "chair",
+    objects.json       {"scans": [{"scan": ID, "objects": [{"id": "1", "label": "chair", "global_id": "28",
+                                    "nyu40": "5", "eigen13": "4", "rio27": "5", "ply_color": "#e6a15c",
+                                    "attributes": {}, "affordances": [],
                                     "obb": {"centroid": [x, y, z], "axesLengths": [dx, dy, dz],
-                                            "normalizedAxes": [ax0x, ax0y, ax0z, ax1x, ..., ax2z]}}]}]}
+                                            "normalizedAxes": [ax0x, ax0y, ax0z, ax1x, ..., ax2z]},
+                                    "graphwrit3r": {"confidence": 0.9, ...}}]}]}
     relationships.json {"scans": [{"scan": ID, "split": 0, "objects": {"1": "chair", ...},
-                                    "relationships": [[subject, object, predicate_id, "predicate"], ...]}]}
+                                    "relationships": [[subject, object, predicate_id, "predicate"], ...],
+                                    "graphwrit3r": [{"confidence": 0.8, ...}, ...]}]}
 
+* Class ids: ``global_id``/``nyu40``/``eigen13``/``rio27`` come from :mod:`.ssg_classes` (strings,
+  as in 3RScan; ``"0"`` for a label outside the 160 classes); ``ply_color`` is one colour per instance.
 * Box: the ``obb`` block is 3RScan's (``semseg.v2.json``) oriented box: full lengths along
   three unit axes, axis i = ``normalizedAxes[3i:3i+3]``. We write axis 0 = (cos yaw, sin yaw, 0),
   axis 1 = (-sin yaw, cos yaw, 0), axis 2 = +z. On reading, the axis closest to +z is taken as
@@ -24,10 +30,14 @@
 * Sub-graph splits: 3DSSG ``relationships.json`` may hold several entries per scan, one per
   ``split`` (sub-graph). ``from_3dssg(..., split=k)`` reads one sub-graph (its ``objects``
   map restricts the objects); ``split=None`` merges every entry of the scan.
-* Confidence, when present, travels as an extra ``confidence`` key / 5th relationship field.
+* Our own fields (``confidence`` and any optional schema field, e.g. ``evidence``) travel in an extra
+  ``graphwrit3r`` key: a dict per object, and per scan a list aligned with ``relationships`` (rows
+  stay exactly 4 long, since 3DSSG loaders index them). Reading also accepts the older layout: a
+  ``confidence`` key per object and a 5th relationship field.
 
-Spark-DSG style (for robotics users; shaped like ``spark_dsg``'s JSON, not guaranteed to load
-in it)::
+Spark-DSG style (an older layout shaped like ``spark_dsg``'s JSON that ``spark_dsg`` itself does not
+load; kept for reading files written with it. The server's ``spark-dsg`` export is
+:mod:`.export_spark`, written through the ``spark_dsg`` package)::
 
     {"directed": true, "multigraph": true, "layer_ids": [2],
      "nodes": [{"id": 0, "layer": 2, "attributes": {"type": "ObjectNodeAttributes",
@@ -54,10 +64,14 @@ from pydantic import ValidationError
 
 from .errors import CodedError
 from .graph import ModelInfo, Relationship, SceneGraph, SceneObject, wrap_yaw
+from .ssg_classes import class_ids, instance_color
 from .vocab import object_classes_3dssg, predicates_3dssg
 
 OBJECT_LAYER = 2
 UNKNOWN_PREDICATE_ID = -1
+EXTRA_KEY = "graphwrit3r"
+_OBJECT_CORE = {"id", "label", "center", "size", "yaw"}
+_RELATIONSHIP_CORE = {"subject", "predicate", "object"}
 
 
 class GraphConversionError(CodedError):
@@ -93,43 +107,56 @@ def _axes(yaw: float) -> list[list[float]]:
     return [[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]]
 
 
+def _extras(model: SceneObject | Relationship, core: set[str]) -> dict[str, Any]:
+    """The schema fields a 3DSSG reader has no slot for (confidence, and any optional field)."""
+    return model.model_dump(mode="json", exclude=core, exclude_none=True)
+
+
+def _known_fields(model: type[SceneObject] | type[Relationship], extras: Any) -> dict[str, Any]:
+    return {k: v for k, v in extras.items() if k in model.model_fields} if isinstance(extras, Mapping) else {}
+
+
 def to_3dssg(graph: SceneGraph, scan_id: str | None = None, closest_cutoff: float = 0.85) -> dict:
     """``{"objects": <objects.json>, "relationships": <relationships.json>}`` for one scan."""
     scan = scan_id or graph.id
     objects = []
-    for obj in graph.objects:
+    for index, obj in enumerate(graph.objects):
+        ids = class_ids(obj.label)
         entry: dict[str, Any] = {
             "id": str(obj.id),
+            "global_id": str(ids.global_id),
             "label": obj.label,
+            "nyu40": str(ids.nyu40),
+            "eigen13": str(ids.eigen13),
+            "rio27": str(ids.rio27),
+            "ply_color": instance_color(index),
+            "attributes": {},
+            "affordances": [],
             "obb": {
                 "centroid": list(obj.center),
                 "axesLengths": list(obj.size),
                 "normalizedAxes": [v for axis in _axes(obj.yaw) for v in axis],
             },
         }
-        if obj.confidence is not None:
-            entry["confidence"] = obj.confidence
+        extras = _extras(obj, _OBJECT_CORE)
+        if extras:
+            entry[EXTRA_KEY] = extras
         objects.append(entry)
     relationships = []
+    rel_extras = []
     for rel in graph.relationships:
         pid, name = predicate_id(rel.predicate, closest_cutoff)
-        row: list[Any] = [rel.subject, rel.object, pid, name]
-        if rel.confidence is not None:
-            row.append(rel.confidence)
-        relationships.append(row)
-    return {
-        "objects": {"scans": [{"scan": scan, "objects": objects}]},
-        "relationships": {
-            "scans": [
-                {
-                    "scan": scan,
-                    "split": 0,
-                    "objects": {str(o.id): o.label for o in graph.objects},
-                    "relationships": relationships,
-                }
-            ]
-        },
+        relationships.append([rel.subject, rel.object, pid, name])
+        rel_extras.append(_extras(rel, _RELATIONSHIP_CORE))
+    rel_scan: dict[str, Any] = {
+        "scan": scan,
+        "split": 0,
+        "objects": {str(o.id): o.label for o in graph.objects},
+        "relationships": relationships,
     }
+    if any(rel_extras):
+        rel_scan[EXTRA_KEY] = rel_extras
+    return {"objects": {"scans": [{"scan": scan, "objects": objects}]}, "relationships": {"scans": [rel_scan]}}
 
 
 def _scan_entries(doc: Any, name: str) -> list[dict]:
@@ -221,15 +248,12 @@ def from_3dssg(
         if obb is None:
             raise GraphConversionError("3dssg_missing_obb", f"object {oid} has no obb (pass semseg_json?)")
         center, size, yaw = _obb_to_box(obb, f"object {oid}")
+        extras = {"confidence": raw.get("confidence"), **_known_fields(SceneObject, raw.get(EXTRA_KEY))}
         try:
             objects.append(
                 SceneObject(
-                    id=int(oid),
-                    label=str(raw.get("label", "")),
-                    center=center,
-                    size=size,
-                    yaw=yaw,
-                    confidence=raw.get("confidence"),
+                    id=int(oid), label=str(raw.get("label", "")), center=center, size=size, yaw=yaw,
+                    **{k: v for k, v in extras.items() if k not in _OBJECT_CORE},
                 )
             )
         except (ValidationError, ValueError) as exc:
@@ -240,7 +264,8 @@ def from_3dssg(
     seen: set[tuple[int, int, str]] = set()
     names = predicates_3dssg()
     for entry in rel_entries:
-        for row in entry.get("relationships", []):
+        aligned = entry.get(EXTRA_KEY) if isinstance(entry.get(EXTRA_KEY), list) else []
+        for index, row in enumerate(entry.get("relationships", [])):
             if not isinstance(row, list | tuple) or len(row) < 3:
                 raise GraphConversionError("3dssg_bad_relationship", f"relationship {row!r} is not [s, o, id, name]")
             try:
@@ -253,9 +278,11 @@ def from_3dssg(
             if (subject, obj, name) in seen:
                 continue
             seen.add((subject, obj, name))
-            confidence = row[4] if len(row) > 4 else None
+            extras = {"confidence": row[4] if len(row) > 4 else None,
+                      **_known_fields(Relationship, aligned[index] if index < len(aligned) else None)}
+            extras = {k: v for k, v in extras.items() if k not in _RELATIONSHIP_CORE}
             try:
-                relationships.append(Relationship(subject=subject, predicate=name, object=obj, confidence=confidence))
+                relationships.append(Relationship(subject=subject, predicate=name, object=obj, **extras))
             except (ValidationError, ValueError) as exc:
                 raise GraphConversionError("3dssg_bad_relationship", f"relationship {row!r}: {exc}") from exc
     graph_id = scan_id if split is None else f"{scan_id}_{split}"

@@ -11,13 +11,16 @@ from pathlib import Path
 
 from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
+from fastapi.middleware.gzip import GZipMiddleware
 from fastapi.staticfiles import StaticFiles
 
 from graphwrit3r import __version__
 
 from .body_limit import BodyLimitMiddleware
+from .docs import install_offline_docs
 from .errors import install_error_handlers
 from .events import EventLog
+from .head import HeadAsGetMiddleware
 from .jobs import JobService
 from .metrics import ServerMetrics
 from .middleware import RequestContextMiddleware
@@ -93,9 +96,12 @@ def create_app(
         version=__version__,
         description="Scene-graph inference: upload a point cloud and/or Gaussian splats, get a JSON scene graph.",
         lifespan=lifespan,
+        docs_url=None,
+        redoc_url=None,
     )
     app.state.graphwrit3r = state
     install_error_handlers(app)
+    install_offline_docs(app)
     app.include_router(health.router)
     app.include_router(scene_graphs.router)
     app.include_router(jobs.router)
@@ -111,5 +117,7 @@ def create_app(
             allow_headers=["*"],
             expose_headers=["Location", "Retry-After", "X-Request-ID"],
         )
+    app.add_middleware(GZipMiddleware, minimum_size=settings.gzip_min_bytes)
     app.add_middleware(RequestContextMiddleware, metrics=state.metrics)
+    app.add_middleware(HeadAsGetMiddleware)
     return app

@@ -36,6 +36,7 @@ STATUS_CODES: dict[int, str] = {
     422: "invalid_request",
     429: "too_many_requests",
     500: "internal_error",
+    501: "not_implemented",
     503: "unavailable",
     504: "timeout",
 }

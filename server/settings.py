@@ -60,6 +60,7 @@ class ServerSettings(BaseSettings):
         default=256 * MiB, ge=0, description="Scans read at upload kept in memory for the worker."
     )
     event_history: int = Field(default=10000, ge=1, description="SSE events kept per live job.")
+    gzip_min_bytes: int = Field(default=1024, ge=0, description="Answers this big or bigger are gzipped on request.")
     log_level: str = "INFO"
     warmup: bool = True
 

@@ -10,6 +10,7 @@ from graphwrit3r.schemas.api import Job, JobEvent, JobEventType, JobStatus
 from ..auth import require_api_key
 from ..errors import ApiError, error_responses
 from ..jobs import JobService
+from ..negotiation import accept_event_stream, accept_json
 from ..sse import event_stream
 from ..state import get_jobs, get_state
 from ..storage.base import JobRecord
@@ -26,7 +27,8 @@ def _job_or_404(jobs: JobService, job_id: str) -> JobRecord:
     return job
 
 
-@router.get("/{job_id}", response_model=Job, summary="A job's status", responses=error_responses(401, 404))
+@router.get("/{job_id}", response_model=Job, summary="A job's status", responses=error_responses(401, 404, 406),
+            dependencies=[Depends(accept_json)])
 def get_job(job_id: str = JobId, jobs: JobService = Depends(get_jobs)) -> Job:
     return _job_or_404(jobs, job_id).to_api()
 
@@ -37,7 +39,8 @@ def get_job(job_id: str = JobId, jobs: JobService = Depends(get_jobs)) -> Job:
     summary="Cancel a job",
     description="A queued job is cancelled at once; a running one stops at its next decode step. "
     "Cancelling a finished job changes nothing and returns it.",
-    responses=error_responses(401, 404),
+    responses=error_responses(401, 404, 406),
+    dependencies=[Depends(accept_json)],
 )
 def cancel_job(job_id: str = JobId, jobs: JobService = Depends(get_jobs)) -> Job:
     return jobs.cancel(job_id).to_api()
@@ -64,7 +67,8 @@ def _summary_events(job: JobRecord, request: Request) -> list[JobEvent]:
     "element as the decoder closes it, then `graph` (the final graph) — or `error` if the job fails or is "
     "cancelled. Each event has an `id`; reconnect with `Last-Event-ID` to resume.",
     response_class=StreamingResponse,
-    responses={200: {"content": {"text/event-stream": {"schema": {"type": "string"}}}}, **error_responses(401, 404)},
+    responses={200: {"content": {"text/event-stream": {"schema": {"type": "string"}}}}, **error_responses(401, 404, 406)},
+    dependencies=[Depends(accept_event_stream)],
 )
 def job_events(
     request: Request,

@@ -9,10 +9,11 @@ from graphwrit3r.schemas.query import QueryRequest, QueryResult, SearchRequest, 
 
 from ..auth import require_api_key
 from ..errors import ApiError, error_responses
+from ..negotiation import accept_json
 from ..state import get_state, get_storage
 from ..storage.base import Storage
 
-router = APIRouter(tags=["query"], dependencies=[Depends(require_api_key)])
+router = APIRouter(tags=["query"], dependencies=[Depends(require_api_key), Depends(accept_json)])
 
 QUERY_EXAMPLE = {"text": "everything on the shelf", "top_k": 10}
 
@@ -34,7 +35,7 @@ def _query_error(exc: QueryError) -> ApiError:
     response_model=QueryResult,
     summary="Query one stored graph in plain words or with a pattern",
     openapi_extra={"requestBody": {"content": {"application/json": {"example": QUERY_EXAMPLE}}}},
-    responses=error_responses(401, 404, 413, 422),
+    responses=error_responses(401, 404, 406, 413, 422),
 )
 def query_graph(
     body: QueryRequest,
@@ -56,7 +57,7 @@ def query_graph(
     response_model=SearchResult,
     summary="Search all stored graphs (or the listed ones), best match first",
     openapi_extra={"requestBody": {"content": {"application/json": {"example": QUERY_EXAMPLE}}}},
-    responses=error_responses(401, 413, 422),
+    responses=error_responses(401, 406, 413, 422),
 )
 def search_graphs(
     request: Request,

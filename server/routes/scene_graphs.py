@@ -16,8 +16,9 @@ from graphwrit3r.schemas.options import GenerateOptions
 
 from ..auth import require_api_key
 from ..errors import SCAN_ERROR_STATUS, ApiError, error_response, error_responses, scan_error_to_api
-from ..exports import EXPORT_MEDIA_TYPES, ExportFormat, render_graph
+from ..exports import EXPORT_MEDIA_TYPES, ExportFormat, ThreeDssgPart, export_media_type, render_graph
 from ..jobs import JobService, read_uploads
+from ..negotiation import accept_json, conditional_response, require_acceptable
 from ..responses import FastJSONResponse
 from ..state import ServerState, get_jobs, get_state, get_storage
 from ..storage.base import Storage, UploadedFile, utc_now
@@ -82,6 +83,7 @@ def _discard(files: list[UploadedFile]) -> None:
 @router.post(
     "",
     status_code=202,
+    dependencies=[Depends(accept_json)],
     summary="Upload a scan and infer its scene graph",
     description="Multipart upload with `point_cloud` and/or `gaussians` files and an optional JSON `options` "
     "part (`GenerateOptions`). Answers 202 with the job's URLs; with `?wait=true`, 200 with the graph "
@@ -90,7 +92,7 @@ def _discard(files: list[UploadedFile]) -> None:
     responses={
         200: {"model": SceneGraph, "description": "the finished graph (`?wait=true`)"},
         202: {"model": JobAccepted, "description": "queued"},
-        **error_responses(401, 409, 413, 415, 422, 503, 504),
+        **error_responses(401, 406, 409, 413, 415, 422, 503),
     },
 )
 async def create_scene_graph(
@@ -143,7 +145,7 @@ async def _wait_for_graph(state: ServerState, jobs: JobService, job_id: str, sta
 
 
 @router.get("", response_model=SceneGraphPage, summary="List stored scene graphs, newest first",
-            responses=error_responses(401, 422))
+            responses=error_responses(401, 406, 422), dependencies=[Depends(accept_json)])
 def list_scene_graphs(
     request: Request,
     limit: int = Query(20, ge=1, le=1000, description="Page size (capped by the server's max_page_size)."),
@@ -161,11 +163,12 @@ def list_scene_graphs(
 @router.post(
     "/import",
     status_code=201,
+    dependencies=[Depends(accept_json)],
     response_model=SceneGraphImported,
     summary="Store a scene graph made elsewhere",
     description="The graph is validated against the schema and stored under a new id, so it can be "
     "queried and exported like any other.",
-    responses=error_responses(401, 413, 422),
+    responses=error_responses(401, 406, 409, 413, 422),
     openapi_extra={"requestBody": {"content": {"application/json": {"example": IMPORT_EXAMPLE}}}},
 )
 def import_scene_graph(graph: SceneGraph, response: Response, storage: Storage = Depends(get_storage)
@@ -183,6 +186,10 @@ def import_scene_graph(graph: SceneGraph, response: Response, storage: Storage =
 @router.get(
     "/{graph_id}",
     summary="Fetch a scene graph (optionally exported)",
+    description="`format=json` (default) is the stored graph; `3dssg` is a zip of the benchmark's "
+    "`objects.json` and `relationships.json` (or one of them with `part=`); `spark-dsg` is a file "
+    "`spark_dsg.DynamicSceneGraph.load` reads (501 when this build lacks `spark_dsg`); `graphml`; `glb`. "
+    "Answers carry an `ETag`; send it back in `If-None-Match` to get 304 while the graph is unchanged.",
     response_class=Response,
     responses={
         200: {
@@ -193,18 +200,24 @@ def import_scene_graph(graph: SceneGraph, response: Response, storage: Storage =
                 **{media: {"schema": {"type": "string", "format": "binary"}} for media in EXPORT_MEDIA_TYPES},
             },
         },
-        **error_responses(401, 404, 406),
+        304: {"description": "not modified (`If-None-Match` matched the current `ETag`)"},
+        **error_responses(401, 404, 406, 422, 501),
     },
 )
 def get_scene_graph(
+    request: Request,
     graph_id: str = GraphId,
     format: ExportFormat = Query(ExportFormat.JSON, description="json, or an export format."),
+    part: ThreeDssgPart | None = Query(None, description="format=3dssg only: one of its two files."),
     storage: Storage = Depends(get_storage),
 ) -> Response:
     graph = storage.get_graph(graph_id)
     if graph is None:
         raise ApiError(404, "graph_not_found", f"no scene graph {graph_id!r}", {"graph_id": graph_id})
-    return render_graph(graph, format)
+    require_acceptable(request, export_media_type(format, part))
+    rendered = render_graph(graph, format, part)
+    headers = {"Content-Disposition": f'attachment; filename="{rendered.filename}"'} if rendered.filename else {}
+    return conditional_response(request, rendered.body, rendered.media_type, headers)
 
 
 @router.delete("/{graph_id}", status_code=204, summary="Delete a scene graph", response_class=Response,
