@@ -128,3 +128,14 @@ def test_spark_dsg_without_the_package_is_501(served, api, monkeypatch):
     error = api.assert_error(client.get(f"/v1/scene-graphs/{graph_id}", params={"format": "spark-dsg"}),
                              501, "format_unavailable")
     assert "graphwrit3r[spark]" in error["message"]
+
+
+def test_spark_dsg_export_over_http_loads_in_spark_dsg(served, tmp_path):
+    spark_dsg = pytest.importorskip("spark_dsg")
+    client, graph_id = served
+    response = client.get(f"/v1/scene-graphs/{graph_id}", params={"format": "spark-dsg"})
+    assert response.status_code == 200 and response.headers["content-type"] == "application/json"
+    path = tmp_path / f"{graph_id}.sparkdsg.json"
+    path.write_bytes(response.content)
+    loaded = spark_dsg.DynamicSceneGraph.load(str(path))
+    assert loaded.num_nodes() == 40 and loaded.num_edges() == 39
