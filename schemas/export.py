@@ -17,10 +17,12 @@ by that map is exactly ``Ry(θ)``, so a box's local +x axis ``(cos θ, sin θ, 0
 the object's own axes become ``(dx, dz, dy)`` along its y-up axes. GraphML keeps the graph's
 own z-up frame (it is not a 3D format), and says so in a graph attribute.
 
-GLB layout: one node per object named ``"<label> #<id>"`` whose matrix is
-``T(centre) · Ry(yaw) · S(extents)`` over a unit box mesh shared by all objects with that label;
-one ``relationships`` node with every drawable edge as a line segment; the scene ``extras`` carry
-the graph id, this frame note and each object's and relationship's schema fields.
+GLB layout: one node per object named ``"<label> #<id>"`` (``extras`` = the object's fields) whose
+matrix is ``T(centre) · Ry(yaw) · S(extents)`` over a unit box mesh shared by all objects with that
+label, in a translucent material of the label's colour; walls, floor and ceiling nearly clear with
+outlined edges; one line node per drawable relationship (``extras`` = its fields) under a
+``relationships`` node; the scene ``extras`` carry the graph id, this frame note and every
+object's and relationship's schema fields.
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ from enum import StrEnum
 
 import numpy as np
 
-from .graph import SceneGraph, SceneObject
+from .graph import Relationship, SceneGraph, SceneObject
 
 # z-up -> y-up: a proper rotation (det = +1), so handedness is kept.
 ZUP_TO_YUP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
@@ -207,6 +209,20 @@ def glb_node_name(obj: SceneObject) -> str:
 
 
 RELATIONSHIPS_NODE = "relationships"
+OUTLINE_SUFFIX = " outline"
+# The room's shell: drawn nearly clear with its edges outlined, so it frames the room instead of hiding it.
+SHELL_LABELS = frozenset({"wall", "floor", "ceiling", "shower wall", "shower floor"})
+OBJECT_ALPHA = 0.55
+SHELL_ALPHA = 0.06
+
+
+def relationship_node_name(index: int, rel: Relationship, objects: dict[int, SceneObject]) -> str:
+    """``"<subject node> <predicate> <object node>"``, with the index when one pair has the same predicate twice."""
+    return f"{glb_node_name(objects[rel.subject])} {rel.predicate} {glb_node_name(objects[rel.object])} [{index}]"
+
+
+def is_shell(label: str) -> bool:
+    return " ".join(label.lower().split()) in SHELL_LABELS
 
 
 def object_node_matrix_yup(obj: SceneObject) -> np.ndarray:
@@ -219,56 +235,99 @@ def object_node_matrix_yup(obj: SceneObject) -> np.ndarray:
     return matrix
 
 
-def to_glb(graph: SceneGraph, *, include_edges: bool = True) -> bytes:
-    """The graph as a binary glTF scene in the y-up frame (see the module docstring).
+def _material(label: str, alpha: float):
+    from trimesh.visual.material import PBRMaterial
 
-    Each object is one node named by :func:`glb_node_name` (engines show node names as labels),
-    placed, turned and scaled by :func:`object_node_matrix_yup`, showing a unit box mesh shared by
-    every object with that label (one colour per label). All relationships whose ends are apart
-    are line segments, subject centre to object centre, in one node named ``relationships``
-    (segment ``i`` is the ``i``-th entry of ``extras.relationships`` with ``drawn`` true). The
-    scene ``extras`` hold the graph id, the frame conversion, and every object's and
-    relationship's schema fields. Shared meshes keep a 1000-object export fast and small.
-    """
-    import trimesh  # heavy import; only exports need it
+    r, g, b, _ = label_color(label)
+    return PBRMaterial(name=label, baseColorFactor=[r, g, b, round(alpha * 255)], alphaMode="BLEND",
+                       doubleSided=True, metallicFactor=0.0, roughnessFactor=0.9)
+
+
+def _unit_box_outline(color: tuple[int, int, int, int]):
+    import trimesh
     from trimesh.path import Path3D
     from trimesh.path.entities import Line
 
+    box = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
+    # the 12 box edges are the unique edges along one axis (the rest are face diagonals)
+    edges = [e for e in box.edges_unique if np.count_nonzero(box.vertices[e[0]] != box.vertices[e[1]]) == 1]
+    path = Path3D(entities=[Line(points=list(e)) for e in edges], vertices=box.vertices.copy(), process=False)
+    path.colors = np.tile(np.array(color, dtype=np.uint8), (len(edges), 1))
+    return path
+
+
+def _segment(start: np.ndarray, end: np.ndarray, color: tuple[int, int, int, int]):
+    from trimesh.path import Path3D
+    from trimesh.path.entities import Line
+
+    path = Path3D(entities=[Line(points=[0, 1])], vertices=np.stack([start, end]), process=False)
+    path.colors = np.array([color], dtype=np.uint8)
+    return path
+
+
+def to_glb(graph: SceneGraph, *, include_edges: bool = True) -> bytes:
+    """The graph as a binary glTF scene in the y-up frame (see the module docstring).
+
+    Each object is one node named by :func:`glb_node_name` whose ``extras`` are the object's schema
+    fields (``id``, ``label``, ``confidence`` and any optional field such as ``evidence``), placed,
+    turned and scaled by :func:`object_node_matrix_yup`, showing a unit box mesh shared by every
+    object with that label, in a translucent material of the label's colour. The room's shell
+    (:data:`SHELL_LABELS`) is nearly clear, with an ``"<name> outline"`` child node drawing the box
+    edges. Each relationship whose ends are apart is one line node, subject centre to object centre,
+    under a ``relationships`` group node, named by :func:`relationship_node_name`, with the
+    relationship's fields as ``extras``. The scene ``extras`` hold the graph id, the frame
+    conversion, and every object's and relationship's fields. Shared meshes keep a 1000-object
+    export fast and small.
+    """
+    import trimesh  # heavy import; only exports need it
+
     scene = trimesh.Scene()
     boxes: dict[str, str] = {}  # label -> geometry name
+    outlines: dict[str, str] = {}
     centers_yup: dict[int, np.ndarray] = {}
+    node_extras: dict[str, dict[str, object]] = {}
     for obj in graph.objects:
         matrix = object_node_matrix_yup(obj)
         centers_yup[obj.id] = matrix[:3, 3]
+        name = glb_node_name(obj)
+        node_extras[name] = obj.model_dump(mode="json", exclude_none=True)
+        shell = is_shell(obj.label)
         geom_name = boxes.get(obj.label)
         if geom_name is None:
             geom_name = boxes[obj.label] = f"box {len(boxes)}"
             box = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
-            box.visual.face_colors = label_color(obj.label)
+            box.visual = trimesh.visual.TextureVisuals(material=_material(obj.label, SHELL_ALPHA if shell else OBJECT_ALPHA))
             box.metadata.update({"label": obj.label})
-            scene.add_geometry(box, node_name=glb_node_name(obj), geom_name=geom_name, transform=matrix)
+            scene.add_geometry(box, node_name=name, geom_name=geom_name, transform=matrix)
         else:
-            scene.graph.update(
-                frame_from=scene.graph.base_frame, frame_to=glb_node_name(obj), matrix=matrix, geometry=geom_name
-            )
+            scene.graph.update(frame_from=scene.graph.base_frame, frame_to=name, matrix=matrix, geometry=geom_name)
+        if shell:
+            outline = outlines.get(obj.label)
+            if outline is None:
+                outline = outlines[obj.label] = f"outline {len(outlines)}"
+                scene.add_geometry(_unit_box_outline(label_color(obj.label)), node_name=name + OUTLINE_SUFFIX,
+                                   geom_name=outline, parent_node_name=name)
+            else:
+                scene.graph.update(frame_from=name, frame_to=name + OUTLINE_SUFFIX, geometry=outline)
     drawn: list[bool] = []
-    segments: list[np.ndarray] = []
-    for rel in graph.relationships:
+    objects = graph.object_by_id()
+    for index, rel in enumerate(graph.relationships):
         start, end = centers_yup[rel.subject], centers_yup[rel.object]
         ok = include_edges and float(np.linalg.norm(end - start)) >= 1e-6  # zero-length: not a valid line
         drawn.append(ok)
-        if ok:
-            segments.append(np.stack([start, end]))
-    if segments:
-        vertices = np.concatenate(segments)
-        lines = [Line(points=[2 * i, 2 * i + 1]) for i in range(len(segments))]
-        path = Path3D(entities=lines, vertices=vertices, process=False)
-        scene.add_geometry(path, node_name=RELATIONSHIPS_NODE, geom_name=RELATIONSHIPS_NODE)
+        if not ok:
+            continue
+        if RELATIONSHIPS_NODE not in scene.graph.nodes:
+            scene.graph.update(frame_from=scene.graph.base_frame, frame_to=RELATIONSHIPS_NODE)
+        name = relationship_node_name(index, rel, objects)
+        scene.add_geometry(_segment(start, end, label_color(rel.predicate)), node_name=name, geom_name=f"edge {index}",
+                           parent_node_name=RELATIONSHIPS_NODE)
+        node_extras[name] = rel.model_dump(mode="json", exclude_none=True)
     extras = _scene_extras(graph, drawn)
     scene.metadata.update(extras)
     if not scene.geometry:
         return _empty_glb(extras)  # trimesh refuses to export an empty scene
-    return scene.export(file_type="glb")
+    return _with_node_extras(scene.export(file_type="glb"), node_extras)
 
 
 def _scene_extras(graph: SceneGraph, drawn: list[bool]) -> dict[str, object]:
@@ -277,17 +336,35 @@ def _scene_extras(graph: SceneGraph, drawn: list[bool]) -> dict[str, object]:
         "frame": FRAME_NOTE,
         "objects": [
             {
-                "id": o.id, "label": o.label, "node": glb_node_name(o), "center_zup": list(o.center),
-                "size_zup": list(o.size), "yaw": o.yaw, "confidence": o.confidence,
+                **o.model_dump(mode="json", exclude={"center", "size"}, exclude_none=True),
+                "node": glb_node_name(o), "center_zup": list(o.center), "size_zup": list(o.size),
+                "confidence": o.confidence,
             }
             for o in graph.objects
         ],
         "relationships": [
-            {"subject": r.subject, "predicate": r.predicate, "object": r.object, "confidence": r.confidence,
-             "drawn": d}
+            {**r.model_dump(mode="json", exclude_none=True), "confidence": r.confidence, "drawn": d}
             for r, d in zip(graph.relationships, drawn, strict=True)
         ],
     }
+
+
+def _glb_chunks(data: bytes) -> tuple[dict, bytes]:
+    (json_length,) = struct.unpack_from("<I", data, 12)
+    doc = json.loads(data[20:20 + json_length])
+    return doc, data[20 + json_length:]
+
+
+def _with_node_extras(data: bytes, extras: dict[str, dict[str, object]]) -> bytes:
+    """``data`` with each named node's ``extras`` set (trimesh writes scene and mesh extras, not node ones)."""
+    doc, rest = _glb_chunks(data)
+    for node in doc.get("nodes", []):
+        if node.get("name") in extras:
+            node["extras"] = extras[node["name"]]
+    chunk = json.dumps(doc, separators=(",", ":")).encode("utf-8")
+    chunk += b" " * (-len(chunk) % 4)
+    total = 12 + 8 + len(chunk) + len(rest)
+    return struct.pack("<4sII", b"glTF", 2, total) + struct.pack("<I4s", len(chunk), b"JSON") + chunk + rest
 
 
 def _empty_glb(extras: dict[str, object]) -> bytes:

@@ -18,7 +18,7 @@ from graphwrit3r.clients.config import DEFAULT_SERVER_URL, SERVER_ENV, default_s
 from graphwrit3r.clients.local_server import LocalServer, free_port
 from graphwrit3r.clients.remote_infer import run_remote
 from graphwrit3r.schemas import SceneGraph
-from graphwrit3r.schemas.export import RELATIONSHIPS_NODE
+from graphwrit3r.schemas.export import glb_node_name
 from graphwrit3r.schemas.query import QueryResult
 
 from .conftest import FAST_OPTIONS
@@ -54,7 +54,7 @@ def test_export_command_to_files(server: LocalServer, stored_graph: SceneGraph, 
     out = tmp_path / "nested" / "scene.glb"
     assert main(["export", stored_graph.id, "--format", "glb", "--server", server.url, "-o", str(out)]) == 0
     scene = trimesh.load(out, file_type="glb")
-    assert len([n for n in scene.graph.nodes_geometry if n != RELATIONSHIPS_NODE]) == len(stored_graph.objects)
+    assert {glb_node_name(o) for o in stored_graph.objects} <= set(scene.graph.nodes_geometry)
     out = tmp_path / "scene.json"
     assert main(["export", stored_graph.id, "--server", server.url, "-o", str(out)]) == 0
     assert SceneGraph.model_validate_json(out.read_text()) == stored_graph

@@ -12,7 +12,7 @@ from graphwrit3r.clients.config import ClientConfig
 from graphwrit3r.clients.local_server import LocalServer, free_port
 from graphwrit3r.schemas import SceneGraph
 from graphwrit3r.schemas.api import JobEventType, JobStatus
-from graphwrit3r.schemas.export import RELATIONSHIPS_NODE
+from graphwrit3r.schemas.export import glb_node_name
 
 from .conftest import FAST_OPTIONS
 
@@ -56,7 +56,7 @@ def test_list_iterate_export_import_delete(client: GraphWriterClient, stored_gra
     trimesh = pytest.importorskip("trimesh")
     glb = client.export(stored_graph.id, "glb")
     scene = trimesh.load(io.BytesIO(glb), file_type="glb")
-    assert len([n for n in scene.graph.nodes_geometry if n != RELATIONSHIPS_NODE]) == len(stored_graph.objects)
+    assert {glb_node_name(o) for o in stored_graph.objects} <= set(scene.graph.nodes_geometry)
     assert client.export(stored_graph.id, "graphml").startswith(b"<?xml")
     assert SceneGraph.model_validate_json(client.export(stored_graph.id, "json")) == stored_graph
     imported = client.import_graph(stored_graph.model_copy(update={"id": "imported-copy"}))

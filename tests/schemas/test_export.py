@@ -18,6 +18,7 @@ from graphwrit3r.schemas.export import (
     GLB_MEDIA_TYPE,
     GRAPHML_MEDIA_TYPE,
     GRAPHML_NS,
+    OUTLINE_SUFFIX,
     RELATIONSHIPS_NODE,
     ZUP_TO_YUP,
     ExportFormat,
@@ -26,6 +27,7 @@ from graphwrit3r.schemas.export import (
     glb_node_name,
     object_node_matrix_yup,
     object_transform_yup,
+    relationship_node_name,
     to_glb,
     to_graphml,
     xml_safe,
@@ -115,7 +117,9 @@ def test_glb_opens_in_trimesh_with_one_node_per_object_at_its_position() -> None
     graph = _sample_graph()
     scene = trimesh.load(io.BytesIO(to_glb(graph)), file_type="glb")
     by_name = {name: scene.graph.get(name) for name in scene.graph.nodes_geometry}
-    assert set(by_name) == {glb_node_name(o) for o in graph.objects} | {RELATIONSHIPS_NODE}
+    objects = graph.object_by_id()
+    edges = {relationship_node_name(i, r, objects) for i, r in enumerate(graph.relationships)}
+    assert set(by_name) == {glb_node_name(o) for o in graph.objects} | edges | {"floor #7" + OUTLINE_SUFFIX}
     for obj in graph.objects:
         matrix, geom_name = by_name[glb_node_name(obj)]
         x, y, z = obj.center
@@ -145,19 +149,54 @@ def test_glb_relationship_lines_join_subject_and_object_centres() -> None:
     data = to_glb(graph)
     scene = trimesh.load(io.BytesIO(data), file_type="glb")
     centers = {o.id: zup_to_yup(o.center) for o in graph.objects}
-    matrix, geom_name = scene.graph.get(RELATIONSHIPS_NODE)
-    segments = trimesh.transform_points(scene.geometry[geom_name].vertices, matrix).reshape(-1, 2, 3)
-    want = np.stack([np.stack([centers[r.subject], centers[r.object]]) for r in graph.relationships])
-    assert np.allclose(segments, want, atol=1e-5)
+    objects = graph.object_by_id()
+    for index, rel in enumerate(graph.relationships):
+        name = relationship_node_name(index, rel, objects)
+        assert scene.graph.transforms.parents[name] == RELATIONSHIPS_NODE
+        matrix, geom_name = scene.graph.get(name)
+        segment = trimesh.transform_points(scene.geometry[geom_name].vertices, matrix)
+        assert np.allclose(segment, [centers[rel.subject], centers[rel.object]], atol=1e-5)
     doc = _glb_json(data)
     line_meshes = [m for m in doc["meshes"] if m["primitives"][0].get("mode") == 1]  # glTF LINES
-    assert len(line_meshes) == 1
+    assert len(line_meshes) == len(graph.relationships) + 1  # one per edge, one outline for the floor
     extras = doc["scenes"][0]["extras"]
     assert extras["graph_id"] == graph.id
     assert [(r["subject"], r["predicate"], r["object"]) for r in extras["relationships"]] == [
         (r.subject, r.predicate, r.object) for r in graph.relationships
     ]
     assert all(r["drawn"] for r in extras["relationships"])
+
+
+def test_glb_nodes_carry_their_fields_as_extras() -> None:
+    graph = _sample_graph()
+    doc = _glb_json(to_glb(graph))
+    nodes = {n["name"]: n for n in doc["nodes"]}
+    for obj in graph.objects:
+        assert nodes[glb_node_name(obj)]["extras"] == obj.model_dump(mode="json", exclude_none=True)
+    assert nodes["table #9"]["extras"]["confidence"] == 0.8
+    objects = graph.object_by_id()
+    for index, rel in enumerate(graph.relationships):
+        assert nodes[relationship_node_name(index, rel, objects)]["extras"] == rel.model_dump(mode="json",
+                                                                                                exclude_none=True)
+
+
+def test_glb_materials_are_translucent_and_the_shell_is_nearly_clear_with_outlines() -> None:
+    graph = _sample_graph()
+    doc = _glb_json(to_glb(graph))
+    nodes = {n["name"]: n for n in doc["nodes"]}
+    def material(node_name: str) -> dict:
+        mesh = doc["meshes"][nodes[node_name]["mesh"]]
+        return doc["materials"][mesh["primitives"][0]["material"]]
+    chair, floor = material("chair #3"), material("floor #7")
+    assert chair["alphaMode"] == floor["alphaMode"] == "BLEND"
+    assert 0.3 < chair["pbrMetallicRoughness"]["baseColorFactor"][3] < 0.9
+    assert floor["pbrMetallicRoughness"]["baseColorFactor"][3] <= 0.1
+    assert chair["pbrMetallicRoughness"]["baseColorFactor"][:3] != floor["pbrMetallicRoughness"]["baseColorFactor"][:3]
+    outline = nodes["floor #7" + OUTLINE_SUFFIX]
+    assert doc["nodes"].index(outline) in nodes["floor #7"]["children"]
+    positions = doc["accessors"][doc["meshes"][outline["mesh"]]["primitives"][0]["attributes"]["POSITION"]]
+    assert positions["count"] == 24 and doc["meshes"][outline["mesh"]]["primitives"][0]["mode"] == 1  # 12 edges
+    assert "chair #3" + OUTLINE_SUFFIX not in nodes
 
 
 def test_glb_without_edges_and_with_coincident_centres() -> None:
@@ -170,9 +209,10 @@ def test_glb_without_edges_and_with_coincident_centres() -> None:
     )
     scene = trimesh.load(io.BytesIO(to_glb(graph)), file_type="glb")
     assert sorted(scene.graph.nodes_geometry) == ["cup #0", "saucer #1"]  # zero-length edge not drawn
+    assert RELATIONSHIPS_NODE not in scene.graph.nodes
     assert scene.metadata["relationships"][0]["drawn"] is False
     scene = trimesh.load(io.BytesIO(to_glb(_sample_graph(), include_edges=False)), file_type="glb")
-    assert RELATIONSHIPS_NODE not in scene.graph.nodes_geometry
+    assert RELATIONSHIPS_NODE not in scene.graph.nodes
 
 
 def test_empty_graph_is_a_valid_glb() -> None:
