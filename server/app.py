@@ -25,6 +25,7 @@ from .jobs import JobService
 from .metrics import ServerMetrics
 from .middleware import RequestContextMiddleware
 from .model_protocol import ScanReader, SceneGraphModel, default_scan_reader, load_model
+from .openapi import operation_id, truthful_openapi
 from .routes import health, jobs, query, scene_graphs
 from .settings import ServerSettings
 from .state import ServerState
@@ -98,7 +99,9 @@ def create_app(
         lifespan=lifespan,
         docs_url=None,
         redoc_url=None,
+        generate_unique_id_function=operation_id,
     )
+    app.openapi = lambda: truthful_openapi(app)  # type: ignore[method-assign]
     app.state.graphwrit3r = state
     install_error_handlers(app)
     install_offline_docs(app)

@@ -42,6 +42,10 @@ STATUS_CODES: dict[int, str] = {
 }
 
 
+class ErrorResponse(ErrorBody):
+    """The body of every error answer: ``{"error": {"code", "message", "details"}}``."""
+
+
 class ApiError(Exception):
     """An error a route answers with; ``code`` is stable, ``message`` is for people."""
 
@@ -123,7 +127,7 @@ def install_error_handlers(app: FastAPI) -> None:
 
 
 ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
-    status: {"model": ErrorBody, "description": code.replace("_", " ")}
+    status: {"model": ErrorResponse, "description": code.replace("_", " ")}
     for status, code in STATUS_CODES.items()
     if status in (401, 404, 413, 415, 422, 429, 503, 504)
 }
@@ -131,4 +135,4 @@ ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
 
 def error_responses(*statuses: int) -> dict[int | str, dict[str, Any]]:
     """OpenAPI ``responses=`` entries for the error statuses a route can answer."""
-    return {s: {"model": ErrorBody, "description": STATUS_CODES[s].replace("_", " ")} for s in statuses}
+    return {s: {"model": ErrorResponse, "description": STATUS_CODES[s].replace("_", " ")} for s in statuses}
