@@ -70,7 +70,7 @@ def test_success_examples_are_valid_bodies(spec):
     models = {**{n: getattr(api_models, n) for n in dir(api_models)}, **{n: getattr(graph_models, n)
                                                                           for n in dir(graph_models)}}
     checked = set()
-    for method, path, operation in _operations(spec):
+    for _method, _path, operation in _operations(spec):
         for status, response in operation["responses"].items():
             body = response.get("content", {}).get("application/json", {})
             if (status[0] != "2" and operation["operationId"] != "readyz") or "example" not in body:
