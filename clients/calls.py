@@ -148,10 +148,19 @@ def submit(files: list[Any], options: str | None) -> Call[JobAccepted]:
     )
 
 
+def _graph_or_wait_timeout(response: httpx.Response) -> SceneGraph:
+    """A ``?wait=true`` answer: the graph, or 202 (still running at the server's timeout) as ``wait_timeout``."""
+    if response.status_code == 202:
+        accepted = parse_json(JobAccepted, response.content)
+        raise ServerError("wait_timeout", "the server stopped waiting; the job keeps running",
+                          {"job_id": accepted.job_id, "status_url": accepted.status_url}, status=202)
+    return model_parser(SceneGraph, (200, 201))(response)
+
+
 def submit_and_wait(files: list[Any], options: str | None) -> Call[SceneGraph]:
     data = {"options": options} if options is not None else None
     return Call(
-        "POST", f"{API_PREFIX}/scene-graphs", model_parser(SceneGraph, (200, 201)),
+        "POST", f"{API_PREFIX}/scene-graphs", _graph_or_wait_timeout,
         params={"wait": "true"}, data=data, files=files,
     )
 

@@ -261,6 +261,7 @@ class JobService:
                     self._run_batch(model, batch_generate, jobs, contexts, prepared)
                 else:
                     for job in jobs:
+                        self.metrics.batch_size.observe(1)
                         self._run_one(model, job, contexts[job.id], prepared.get(job.id))
             except Exception:  # a bug here must not kill the worker thread
                 log.exception("worker error")
@@ -282,6 +283,7 @@ class JobService:
         if job is None or job.status is not JobStatus.QUEUED:
             return None
         job.status, job.started_at, job.attempts = JobStatus.RUNNING, utc_now(), job.attempts + 1
+        self.metrics.queue_wait_seconds.observe(max(0.0, (job.started_at - job.created_at).total_seconds()))
         job.stage = "read"
         self.storage.put_job(job)
         self.events.publish(job.id, JobEventType.STATUS, {"status": "running", "attempt": job.attempts})
@@ -344,7 +346,8 @@ class JobService:
 
     def _stream(self, model: SceneGraphModel, job: JobRecord, ctx: _Running, scans: PreparedScan) -> SceneGraph:
         should_stop = self._should_stop(ctx)
-        stage, stage_started = "read", time.monotonic()
+        stage: str | None = None  # reading was timed by _prepare; the model's stages follow
+        stage_started = time.monotonic()
         decode_started, last_progress, tokens = time.monotonic(), 0.0, 0
         graph: SceneGraph | None = None
         for event in model.stream(
@@ -357,7 +360,8 @@ class JobService:
             kind, data = event.type, dict(event.data)
             if kind == "stage":
                 now = time.monotonic()
-                self.metrics.stage_seconds.labels(stage).observe(now - stage_started)
+                if stage is not None:
+                    self.metrics.stage_seconds.labels(stage).observe(now - stage_started)
                 stage, stage_started = str(data.get("stage", "unknown")), now
                 if stage == "decode":
                     decode_started = now
@@ -371,6 +375,8 @@ class JobService:
                     last_progress = time.monotonic()
                     self.events.publish(job.id, JobEventType.PROGRESS, {"tokens": tokens})
             elif kind == "object":
+                if not job.progress.get("objects"):
+                    self._observe_first_object(job)
                 job.progress["objects"] = job.progress.get("objects", 0) + 1
                 self.events.publish(job.id, JobEventType.OBJECT, data)
             elif kind == "relationship":
@@ -380,17 +386,23 @@ class JobService:
                 graph = SceneGraph.model_validate(data["graph"])
             if should_stop():
                 break
-        self.metrics.stage_seconds.labels(stage).observe(time.monotonic() - stage_started)
+        if stage is not None:
+            self.metrics.stage_seconds.labels(stage).observe(time.monotonic() - stage_started)
         if graph is None:
             outcome = self._outcome(ctx)
             if outcome is not None:
                 raise _Abort(outcome)
             raise RuntimeError("model stream ended without a graph")
         elapsed = time.monotonic() - decode_started
+        self.metrics.job_tokens.observe(tokens)
         if tokens and elapsed > 0:
             self.metrics.tokens.inc(tokens)
             self.metrics.tokens_per_second.observe(tokens / elapsed)
         return graph
+
+    def _observe_first_object(self, job: JobRecord) -> None:
+        if job.started_at is not None:
+            self.metrics.first_object_seconds.observe(max(0.0, (utc_now() - job.started_at).total_seconds()))
 
     def _run_batch(
         self,
@@ -435,6 +447,8 @@ class JobService:
             if outcome is not None:
                 self._end_abnormally(job, outcome, RuntimeError(outcome))
                 continue
+            if graph.objects:
+                self._observe_first_object(job)
             for obj in graph.objects:
                 self.events.publish(job.id, JobEventType.OBJECT, {"object": obj.model_dump(mode="json")})
             for rel in graph.relationships:

@@ -2,19 +2,32 @@
 
 from __future__ import annotations
 
-from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram, generate_latest
+from prometheus_client import (
+    CollectorRegistry,
+    Counter,
+    Gauge,
+    GCCollector,
+    Histogram,
+    PlatformCollector,
+    ProcessCollector,
+    generate_latest,
+)
 
 LATENCY_BUCKETS = (0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10, 30, 60, 120, 300, 600)
 SIZE_BUCKETS = (0, 1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000, 10000)
 ELEMENT_BUCKETS = (1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8)
+TOKEN_BUCKETS = (16, 32, 64, 128, 256, 512, 1024, 2048, 4096, 8192, 16384)
 
 
 class ServerMetrics:
-    """Requests by route and status, latency per stage, queue depth, tokens/s, scene sizes."""
+    """Requests by route and status, latency per stage, queue depth and wait, tokens, scene sizes, the process."""
 
     def __init__(self) -> None:
         self.registry = CollectorRegistry()
         r = self.registry
+        ProcessCollector(registry=r)  # process_cpu_seconds_total, process_resident_memory_bytes, open fds, ...
+        PlatformCollector(registry=r)  # python_info
+        GCCollector(registry=r)
         self.requests = Counter(
             "graphwrit3r_http_requests", "HTTP requests.", ["method", "route", "status"], registry=r
         )
@@ -42,6 +55,17 @@ class ServerMetrics:
         self.scan_elements = Histogram(
             "graphwrit3r_scan_elements", "Points or splats per uploaded scan.", ["modality"],
             buckets=ELEMENT_BUCKETS, registry=r,
+        )
+        self.queue_wait_seconds = Histogram(
+            "graphwrit3r_queue_wait_seconds", "Time a job waited in the queue before a worker took it.",
+            buckets=LATENCY_BUCKETS, registry=r,
+        )
+        self.first_object_seconds = Histogram(
+            "graphwrit3r_time_to_first_object_seconds", "From a worker taking the job to its first object.",
+            buckets=LATENCY_BUCKETS, registry=r,
+        )
+        self.job_tokens = Histogram(
+            "graphwrit3r_decode_tokens_per_job", "Tokens decoded per job.", buckets=TOKEN_BUCKETS, registry=r
         )
         self.batch_size = Histogram(
             "graphwrit3r_batch_size", "Jobs decoded together.", buckets=(1, 2, 4, 8, 16, 32, 64), registry=r

@@ -37,7 +37,7 @@ ERROR_EXAMPLES: dict[int, tuple[str, str, dict[str, Any]]] = {
     501: ("format_unavailable", "export format 'spark-dsg' is not available in this build: "
           "the Spark-DSG export needs the spark_dsg package: pip install 'graphwrit3r[spark]'", {"format": "spark-dsg"}),
     503: ("queue_full", "16 jobs are queued; retry later", {"max_queue": 16}),
-    504: ("wait_timeout", "no graph within 60 s; the job keeps running", {"job_id": "4c1d7e"}),
+    504: ("inference_timeout", "inference took longer than 600 s", {"job_id": "4c1d7e"}),
 }
 
 _GRAPH = {

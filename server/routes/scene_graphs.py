@@ -87,12 +87,12 @@ def _discard(files: list[UploadedFile]) -> None:
     summary="Upload a scan and infer its scene graph",
     description="Multipart upload with `point_cloud` and/or `gaussians` files and an optional JSON `options` "
     "part (`GenerateOptions`). Answers 202 with the job's URLs; with `?wait=true`, 200 with the graph "
-    "if it finishes within the request timeout (504 otherwise; the job keeps running).",
+    "if it finishes within the request timeout, else 202 with `Location` of the still-running job.",
     openapi_extra=UPLOAD_BODY,
     responses={
         200: {"model": SceneGraph, "description": "the finished graph (`?wait=true`)"},
-        202: {"model": JobAccepted, "description": "queued"},
-        **error_responses(401, 406, 409, 413, 415, 422, 503),
+        202: {"model": JobAccepted, "description": "queued (or, with `?wait=true`, still running at the timeout)"},
+        **error_responses(401, 406, 409, 413, 415, 422, 500, 503, 504),
     },
 )
 async def create_scene_graph(
@@ -132,9 +132,11 @@ async def _wait_for_graph(state: ServerState, jobs: JobService, job_id: str, sta
     finished = await jobs.events.wait_closed(job_id, timeout)
     job = jobs.get(job_id)
     if not finished or job is None or not job.status.is_final:
-        info = ErrorInfo(code="wait_timeout", message=f"no graph within {timeout:g} s; "
-                         "the job keeps running", details={"job_id": job_id, "status_url": status_url})
-        return error_response(504, info, {"Location": status_url})
+        # 202, not 504: the job is alive and has a URL, so a client polls it instead of uploading again
+        accepted = JobAccepted(job_id=job_id, status=job.status if job else JobStatus.QUEUED, status_url=status_url,
+                               events_url=f"{status_url}/events")
+        return FastJSONResponse(accepted.model_dump(mode="json"), status_code=202,
+                                headers={"Location": status_url, "Retry-After": str(state.settings.retry_after_s)})
     if job.status is JobStatus.SUCCEEDED and job.graph_id and state.storage is not None:
         graph = state.storage.get_graph(job.graph_id)
         if graph is not None:

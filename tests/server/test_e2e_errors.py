@@ -78,15 +78,17 @@ def test_unknown_form_field_is_422(server, api, scans):
     api.assert_error(response, 422, "unknown_field")
 
 
-def test_wait_timeout_is_504_and_job_keeps_running(server, api, scans):
+def test_wait_timeout_is_202_with_the_job_location_and_job_keeps_running(server, api, scans):
     with server.client() as client:
         response = client.post(
             "/v1/scene-graphs", params={"wait": "true", "timeout": "0.001"},
             files={"point_cloud": ("room.ply", scans["ply_binary"][1].read_bytes()),
                    "options": (None, api.fast_options, "application/json")},
         )
-        error = api.assert_error(response, 504, "wait_timeout")
-        job = api.wait_for_job(client, error["details"]["job_id"])
+        assert response.status_code == 202, response.text
+        accepted = response.json()
+        assert response.headers["location"] == accepted["status_url"] == f"/v1/jobs/{accepted['job_id']}"
+        job = api.wait_for_job(client, accepted["job_id"])
         assert job["status"] == "succeeded"
 
 
