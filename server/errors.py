@@ -36,9 +36,14 @@ STATUS_CODES: dict[int, str] = {
     422: "invalid_request",
     429: "too_many_requests",
     500: "internal_error",
+    501: "not_implemented",
     503: "unavailable",
     504: "timeout",
 }
+
+
+class ErrorResponse(ErrorBody):
+    """The body of every error answer: ``{"error": {"code", "message", "details"}}``."""
 
 
 class ApiError(Exception):
@@ -122,7 +127,7 @@ def install_error_handlers(app: FastAPI) -> None:
 
 
 ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
-    status: {"model": ErrorBody, "description": code.replace("_", " ")}
+    status: {"model": ErrorResponse, "description": code.replace("_", " ")}
     for status, code in STATUS_CODES.items()
     if status in (401, 404, 413, 415, 422, 429, 503, 504)
 }
@@ -130,4 +135,4 @@ ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
 
 def error_responses(*statuses: int) -> dict[int | str, dict[str, Any]]:
     """OpenAPI ``responses=`` entries for the error statuses a route can answer."""
-    return {s: {"model": ErrorBody, "description": STATUS_CODES[s].replace("_", " ")} for s in statuses}
+    return {s: {"model": ErrorResponse, "description": STATUS_CODES[s].replace("_", " ")} for s in statuses}

@@ -16,8 +16,9 @@ from graphwrit3r.schemas.options import GenerateOptions
 
 from ..auth import require_api_key
 from ..errors import SCAN_ERROR_STATUS, ApiError, error_response, error_responses, scan_error_to_api
-from ..exports import EXPORT_MEDIA_TYPES, ExportFormat, render_graph
+from ..exports import EXPORT_MEDIA_TYPES, ExportFormat, ThreeDssgPart, export_media_type, render_graph
 from ..jobs import JobService
+from ..negotiation import accept_json, conditional_response, require_acceptable
 from ..responses import FastJSONResponse
 from ..state import ServerState, get_jobs, get_state, get_storage
 from ..storage.base import Storage, UploadedFile, utc_now
@@ -83,15 +84,16 @@ def _discard(files: list[UploadedFile]) -> None:
 @router.post(
     "",
     status_code=202,
+    dependencies=[Depends(accept_json)],
     summary="Upload a scan and infer its scene graph",
     description="Multipart upload with `point_cloud` and/or `gaussians` files and an optional JSON `options` "
     "part (`GenerateOptions`). Answers 202 with the job's URLs; with `?wait=true`, 200 with the graph "
-    "if it finishes within the request timeout (504 otherwise; the job keeps running).",
+    "if it finishes within the request timeout, else 202 with `Location` of the still-running job.",
     openapi_extra=UPLOAD_BODY,
     responses={
         200: {"model": SceneGraph, "description": "the finished graph (`?wait=true`)"},
-        202: {"model": JobAccepted, "description": "queued"},
-        **error_responses(401, 409, 413, 415, 422, 503, 504),
+        202: {"model": JobAccepted, "description": "queued (or, with `?wait=true`, still running at the timeout)"},
+        **error_responses(401, 406, 409, 413, 415, 422, 500, 503, 504),
     },
 )
 async def create_scene_graph(
@@ -132,9 +134,11 @@ async def _wait_for_graph(state: ServerState, jobs: JobService, job_id: str, sta
     finished = await jobs.events.wait_closed(job_id, timeout)
     job = jobs.get(job_id)
     if not finished or job is None or not job.status.is_final:
-        info = ErrorInfo(code="wait_timeout", message=f"no graph within {timeout:g} s; "
-                         "the job keeps running", details={"job_id": job_id, "status_url": status_url})
-        return error_response(504, info, {"Location": status_url})
+        # 202, not 504: the job is alive and has a URL, so a client polls it instead of uploading again
+        accepted = JobAccepted(job_id=job_id, status=job.status if job else JobStatus.QUEUED, status_url=status_url,
+                               events_url=f"{status_url}/events")
+        return FastJSONResponse(accepted.model_dump(mode="json"), status_code=202,
+                                headers={"Location": status_url, "Retry-After": str(state.settings.retry_after_s)})
     if job.status is JobStatus.SUCCEEDED and job.graph_id and state.storage is not None:
         graph = state.storage.get_graph(job.graph_id)
         if graph is not None:
@@ -145,7 +149,7 @@ async def _wait_for_graph(state: ServerState, jobs: JobService, job_id: str, sta
 
 
 @router.get("", response_model=SceneGraphPage, summary="List stored scene graphs, newest first",
-            responses=error_responses(401, 422))
+            responses=error_responses(401, 406, 422), dependencies=[Depends(accept_json)])
 def list_scene_graphs(
     request: Request,
     limit: int = Query(20, ge=1, le=1000, description="Page size (capped by the server's max_page_size)."),
@@ -165,11 +169,12 @@ def list_scene_graphs(
 @router.post(
     "/import",
     status_code=201,
+    dependencies=[Depends(accept_json)],
     response_model=SceneGraphImported,
     summary="Store a scene graph made elsewhere",
     description="The graph is validated against the schema and stored under a new id, so it can be "
     "queried and exported like any other.",
-    responses=error_responses(401, 413, 422),
+    responses=error_responses(401, 406, 409, 413, 422),
     openapi_extra={"requestBody": {"content": {"application/json": {"example": IMPORT_EXAMPLE}}}},
 )
 def import_scene_graph(graph: SceneGraph, response: Response, storage: Storage = Depends(get_storage)
@@ -187,6 +192,10 @@ def import_scene_graph(graph: SceneGraph, response: Response, storage: Storage =
 @router.get(
     "/{graph_id}",
     summary="Fetch a scene graph (optionally exported)",
+    description="`format=json` (default) is the stored graph; `3dssg` is a zip of the benchmark's "
+    "`objects.json` and `relationships.json` (or one of them with `part=`); `spark-dsg` is a file "
+    "`spark_dsg.DynamicSceneGraph.load` reads (501 when this build lacks `spark_dsg`); `graphml`; `glb`. "
+    "Answers carry an `ETag`; send it back in `If-None-Match` to get 304 while the graph is unchanged.",
     response_class=Response,
     responses={
         200: {
@@ -197,18 +206,24 @@ def import_scene_graph(graph: SceneGraph, response: Response, storage: Storage =
                 **{media: {"schema": {"type": "string", "format": "binary"}} for media in EXPORT_MEDIA_TYPES},
             },
         },
-        **error_responses(401, 404, 406),
+        304: {"description": "not modified (`If-None-Match` matched the current `ETag`)"},
+        **error_responses(401, 404, 406, 422, 501),
     },
 )
 def get_scene_graph(
+    request: Request,
     graph_id: str = GraphId,
     format: ExportFormat = Query(ExportFormat.JSON, description="json, or an export format."),
+    part: ThreeDssgPart | None = Query(None, description="format=3dssg only: one of its two files."),
     storage: Storage = Depends(get_storage),
 ) -> Response:
     graph = storage.get_graph(graph_id)
     if graph is None:
         raise ApiError(404, "graph_not_found", f"no scene graph {graph_id!r}", {"graph_id": graph_id})
-    return render_graph(graph, format)
+    require_acceptable(request, export_media_type(format, part))
+    rendered = render_graph(graph, format, part)
+    headers = {"Content-Disposition": f'attachment; filename="{rendered.filename}"'} if rendered.filename else {}
+    return conditional_response(request, rendered.body, rendered.media_type, headers)
 
 
 @router.delete("/{graph_id}", status_code=204, summary="Delete a scene graph", response_class=Response,
