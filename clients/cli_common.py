@@ -1,19 +1,37 @@
-"""What the remote CLI commands share: the ``--server`` flag, exit codes, error printing."""
+"""What the remote CLI commands share: the ``--server`` flag, the exit code of a client error, output."""
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
-from .config import SERVER_ENV, default_server_url
-from .errors import CONNECTION_FAILED, INVALID_INPUT, TIMEOUT, GraphWriterError
+from graphwrit3r.cli_output import (
+    EXIT_BAD_INPUT,
+    EXIT_FAILED,
+    EXIT_NOT_FOUND,
+    EXIT_OK,
+    EXIT_SERVER,
+    EXIT_UNAUTHORIZED,
+    EXIT_USAGE,
+    report,
+)
 
-EXIT_OK = 0
-EXIT_FAILED = 1  # the server or the job said no
-EXIT_USAGE = 2  # bad arguments or input files (argparse uses 2 too)
-EXIT_UNREACHABLE = 3  # no server answered, or not in time
+from .config import SERVER_ENV, default_server_url
+from .errors import (
+    BAD_RESPONSE,
+    CONNECTION_FAILED,
+    INVALID_INPUT,
+    STREAM_ENDED,
+    TIMEOUT,
+    GraphWriterError,
+    JobFailedError,
+)
+
+__all__ = ["EXIT_BAD_INPUT", "EXIT_FAILED", "EXIT_NOT_FOUND", "EXIT_OK", "EXIT_SERVER", "EXIT_UNAUTHORIZED", "EXIT_USAGE"]
+
+_TRANSPORT_CODES = (CONNECTION_FAILED, TIMEOUT, BAD_RESPONSE, STREAM_ENDED)
+_BAD_INPUT_STATUSES = (400, 409, 413, 415, 422)
 
 
 def add_server_argument(parser: argparse.ArgumentParser) -> None:
@@ -30,21 +48,28 @@ def server_url(args: argparse.Namespace) -> str:
 
 
 def exit_code(error: GraphWriterError) -> int:
-    if error.code in (CONNECTION_FAILED, TIMEOUT):
-        return EXIT_UNREACHABLE
+    """The documented exit code (docs/cli.md) of a client error."""
+    if isinstance(error, JobFailedError):  # the upload was taken; the job's own code says why it failed
+        return EXIT_FAILED
+    if error.code in _TRANSPORT_CODES:
+        return EXIT_SERVER
     if error.code == INVALID_INPUT:
-        return EXIT_USAGE
+        return EXIT_BAD_INPUT
+    status = error.status
+    if status == 404:
+        return EXIT_NOT_FOUND
+    if status in (401, 403):
+        return EXIT_UNAUTHORIZED
+    if status in _BAD_INPUT_STATUSES:
+        return EXIT_BAD_INPUT
+    if status is not None and (status >= 500 or status == 429):
+        return EXIT_SERVER
     return EXIT_FAILED
 
 
 def report_error(command: str, error: GraphWriterError) -> int:
-    """Print the error for people (one line) and for scripts (its JSON body); return the exit code."""
-    print(f"graphwrit3r {command}: error [{error.code}]: {error.message}", file=sys.stderr)
-    body = {"error": {"code": error.code, "message": error.message, "details": error.details}}
-    if error.status is not None:
-        body["error"]["status"] = error.status
-    print(json.dumps(body, default=str), file=sys.stderr)
-    return exit_code(error)
+    """Print ``error`` by the convention of ``graphwrit3r/cli_output.py``; return its exit code."""
+    return report(command, error.code, error.message, exit_code(error), error.details, error.status)
 
 
 def write_output(data: bytes, out_path: str | Path | None) -> None:

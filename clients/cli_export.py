@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from graphwrit3r.cli_output import report
+
 from .calls import EXPORT_FORMATS, EXPORT_SUFFIXES
 from .cli_common import EXIT_OK, EXIT_USAGE, add_server_argument, report_error, server_url, write_output
 from .config import default_api_key
@@ -29,8 +31,7 @@ def run(args: argparse.Namespace) -> int:
     if out == ".":
         out = f"{args.graph_id}{EXPORT_SUFFIXES[args.format]}"
     if out in (None, "-") and args.format in BINARY_FORMATS and sys.stdout.isatty():
-        print(f"graphwrit3r export: {args.format} is binary; give -o FILE or redirect stdout", file=sys.stderr)
-        return EXIT_USAGE
+        return report("export", "binary_to_terminal", f"{args.format} is binary; give -o FILE or redirect stdout", EXIT_USAGE)
     try:
         with GraphWriterClient(server_url(args), api_key=default_api_key()) as client:
             data = client.export(args.graph_id, args.format)

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 from pydantic import ValidationError
+
+from graphwrit3r.cli_output import EXIT_BAD_INPUT, EXIT_USAGE, report
 
 HTTP_DRAIN_S = 5  # open connections get this long after a stop signal; in-flight jobs get shutdown_grace_s
 
@@ -38,8 +39,7 @@ def run(args: argparse.Namespace) -> int:
             log_level=args.log_level,
         )
     except (FileNotFoundError, ValidationError) as exc:
-        print(f"graphwrit3r serve: bad settings: {exc}", file=sys.stderr)
-        return 2
+        return report("serve", "invalid_settings", f"bad settings: {exc}", EXIT_USAGE)
 
     from .logs import configure_logging
     from .model_protocol import load_model
@@ -49,9 +49,8 @@ def run(args: argparse.Namespace) -> int:
         model = load_model(settings.model_dir, settings.device, settings.dtype)
     except (FileNotFoundError, ValueError, OSError) as exc:
         which = f"model directory {settings.model_dir}" if settings.model_dir else "the bundled default model"
-        print(f"graphwrit3r serve: cannot load {which}: {exc}\n"
-              "Pass --model DIR (or set GRAPHWRIT3R_MODEL_DIR) to a checkpoint directory.", file=sys.stderr)
-        return 1
+        return report("serve", "model_unavailable", f"cannot load {which}: {exc}. Pass --model DIR (or set "
+                      "GRAPHWRIT3R_MODEL_DIR) to a checkpoint directory.", EXIT_BAD_INPUT)
 
     import uvicorn
 

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
+from graphwrit3r.cli_output import EXIT_BAD_INPUT, EXIT_USAGE, report
 from graphwrit3r.schemas.options import GenerateOptions, RelationPass
 
 from .config import MultiPredicate, ScoreConfig
@@ -105,13 +106,11 @@ def _base_options(args: argparse.Namespace) -> GenerateOptions | None:
 
 def run(args: argparse.Namespace) -> int:
     if args.limit is not None and args.limit < 1:
-        print("graphwrit3r eval: --limit must be >= 1", file=sys.stderr)
-        return 2
+        return report("eval", "invalid_argument", "--limit must be >= 1", EXIT_USAGE)
     try:
         base_options = _base_options(args)
     except ValidationError as exc:
-        print(f"graphwrit3r eval: bad decoding option: {exc.errors()[0]['msg']}", file=sys.stderr)
-        return 2
+        return report("eval", "invalid_options", f"bad decoding option: {exc.errors()[0]['msg']}", EXIT_BAD_INPUT)
     config = ScoreConfig(include_none=args.include_none, multi_predicate=MultiPredicate(args.multi_predicate))
     try:
         scenes = discover_scenes(args.data, limit=args.limit)
@@ -134,8 +133,7 @@ def run(args: argparse.Namespace) -> int:
             base_options=base_options,
         )
     except EvaluationDataError as exc:
-        print(json.dumps({"error": {"code": exc.code, "message": exc.message}}), file=sys.stderr)
-        return 2
+        return report("eval", exc.code, exc.message, EXIT_BAD_INPUT)
     table = format_table({name: result.summary(config) for name, result in results.items()})
     print(table)
     threshold = config.iou_thresholds[0]

@@ -1,15 +1,16 @@
 """``graphwrit3r inspect FILE``: read a scan and print one JSON object describing it.
 
-Exit status 0 with ``{"format", "modality", "count", "kept", "dropped", "bounds"}`` on success;
-1 with ``{"error": {"code", "message"}}`` when the file cannot be read.
+Exit status 0 with ``{"format", "modality", "count", "kept", "dropped", "bounds"}`` on stdout;
+3 (bad input) with the ``{"error": {"code", "message"}}`` line on stderr when the file cannot be
+read (the convention of every command, docs/cli.md).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import sys
 
+from graphwrit3r.cli_output import EXIT_BAD_INPUT, EXIT_OK, EXIT_USAGE, report
 from graphwrit3r.model.io.limits import ReadLimits
 from graphwrit3r.model.io.read import read_scan
 from graphwrit3r.model.io.types import ScanFormatError
@@ -39,14 +40,13 @@ def describe(path: str, limits: ReadLimits | None = None, notes: bool = False) -
 
 
 def run(args: argparse.Namespace) -> int:
-    limits = ReadLimits(max_points=args.max_points) if args.max_points else None
     try:
-        print(json.dumps(describe(args.file, limits, args.notes)))
+        limits = ReadLimits(max_points=args.max_points) if args.max_points is not None else None
+    except ValueError as exc:
+        return report("inspect", "invalid_argument", str(exc), EXIT_USAGE)
+    try:
+        summary = describe(args.file, limits, args.notes)
     except ScanFormatError as exc:
-        print(json.dumps({"error": {"code": exc.code, "message": exc.message}}))
-        return 1
-    except ValueError as exc:  # invalid --max-points
-        print(json.dumps({"error": {"code": "invalid_argument", "message": str(exc)}}))
-        return 2
-    sys.stdout.flush()
-    return 0
+        return report("inspect", exc.code, exc.message, EXIT_BAD_INPUT, exc.details)
+    print(json.dumps(summary))
+    return EXIT_OK

@@ -7,9 +7,9 @@ Per scene ``NAME.ply`` (binary point cloud), ``NAME.3dgs.ply`` (INRIA 3DGS splat
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
+from graphwrit3r.cli_output import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_USAGE, report
 from graphwrit3r.model.io.ply_write import write_gaussians_ply, write_point_cloud_ply
 
 from .scene import SyntheticScene, generate_scene
@@ -43,24 +43,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     if not 1 <= args.count <= MAX_COUNT:
-        print(f"graphwrit3r synth: --count must be in 1..{MAX_COUNT}", file=sys.stderr)
-        return 2
+        return report("synth", "invalid_argument", f"--count must be in 1..{MAX_COUNT}", EXIT_USAGE)
     if args.start < 0 or args.start + args.count > SPLIT_SIZE:
-        print(f"graphwrit3r synth: scene indices must lie in [0, {SPLIT_SIZE})", file=sys.stderr)
-        return 2
+        return report("synth", "invalid_argument", f"scene indices must lie in [0, {SPLIT_SIZE})", EXIT_USAGE)
     out: Path = args.out
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        print(f"graphwrit3r synth: cannot create {out}: {exc}", file=sys.stderr)
-        return 2
+        return report("synth", "output_unwritable", f"cannot create {out}: {exc}", EXIT_BAD_INPUT)
     for index in range(args.start, args.start + args.count):
         scene = generate_scene(scene_seed(args.split, index))
         try:
             write_scene(scene, out)
         except OSError as exc:
-            print(f"graphwrit3r synth: cannot write {scene.name}: {exc}", file=sys.stderr)
-            return 1
+            return report("synth", "output_unwritable", f"cannot write {scene.name}: {exc}", EXIT_FAILED)
         if not args.quiet:
             print(f"{scene.name}: {len(scene.graph.objects)} objects, {len(scene.graph.relationships)} relationships, "
                   f"{len(scene.point_cloud or ())} points, {len(scene.gaussians or ())} splats")

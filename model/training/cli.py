@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from graphwrit3r.cli_output import EXIT_USAGE, report
 from graphwrit3r.model.training.config import TrainConfig
 
 
@@ -29,7 +30,7 @@ def run(args: argparse.Namespace) -> int:
     for item in args.set:
         key, sep, value = item.partition("=")
         if not sep:
-            raise SystemExit(f"--set expects KEY=VALUE, got {item!r}")
+            return report("train", "invalid_argument", f"--set expects KEY=VALUE, got {item!r}", EXIT_USAGE)
         data[key] = _parse_value(value)
     if args.out:
         data["out_dir"] = args.out

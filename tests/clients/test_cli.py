@@ -13,7 +13,12 @@ from pathlib import Path
 import pytest
 
 from graphwrit3r.cli import main
-from graphwrit3r.clients.cli_common import EXIT_FAILED, EXIT_UNREACHABLE, EXIT_USAGE
+from graphwrit3r.clients.cli_common import (
+    EXIT_BAD_INPUT,
+    EXIT_NOT_FOUND,
+    EXIT_SERVER,
+    EXIT_USAGE,
+)
 from graphwrit3r.clients.config import DEFAULT_SERVER_URL, SERVER_ENV, default_server_url
 from graphwrit3r.clients.local_server import LocalServer, free_port
 from graphwrit3r.clients.remote_infer import run_remote
@@ -41,12 +46,12 @@ def test_query_command(server: LocalServer, stored_graph: SceneGraph, capsys: py
 
 
 def test_query_command_errors(server: LocalServer, capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["query", "missing-graph", "chair", "--server", server.url]) == EXIT_FAILED
+    assert main(["query", "missing-graph", "chair", "--server", server.url]) == EXIT_NOT_FOUND
     err = capsys.readouterr().err
     assert "[graph_not_found]" in err
     assert json.loads(err.strip().splitlines()[-1])["error"]["code"] == "graph_not_found"
-    assert main(["query", "g", "   ", "--server", server.url]) == EXIT_USAGE  # blank text refused locally
-    assert main(["query", "g", "chair", "--server", f"http://127.0.0.1:{free_port()}"]) == EXIT_UNREACHABLE
+    assert main(["query", "g", "   ", "--server", server.url]) == EXIT_BAD_INPUT  # blank text refused locally
+    assert main(["query", "g", "chair", "--server", f"http://127.0.0.1:{free_port()}"]) == EXIT_SERVER
 
 
 def test_export_command_to_files(server: LocalServer, stored_graph: SceneGraph, tmp_path: Path) -> None:
@@ -59,7 +64,7 @@ def test_export_command_to_files(server: LocalServer, stored_graph: SceneGraph, 
     assert main(["export", stored_graph.id, "--server", server.url, "-o", str(out)]) == 0
     assert SceneGraph.model_validate_json(out.read_text()) == stored_graph
     assert not list(tmp_path.glob("*.part"))
-    assert main(["export", "missing", "--format", "graphml", "--server", server.url, "-o", str(out)]) == EXIT_FAILED
+    assert main(["export", "missing", "--format", "graphml", "--server", server.url, "-o", str(out)]) == EXIT_NOT_FOUND
 
 
 def test_export_dot_names_the_file_after_the_graph(server: LocalServer, stored_graph: SceneGraph, tmp_path: Path,
@@ -111,13 +116,13 @@ def test_run_remote_sends_a_lone_splat_file_as_gaussians(server: LocalServer, tm
 
 
 def test_run_remote_errors(server: LocalServer, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    assert run_remote(server.url, tmp_path / "missing.ply", None, None, None) == EXIT_USAGE
-    assert run_remote(server.url, None, None, {"max_objects": -3}, None) == EXIT_USAGE
+    assert run_remote(server.url, tmp_path / "missing.ply", None, None, None) == EXIT_BAD_INPUT
+    assert run_remote(server.url, None, None, {"max_objects": -3}, None) == EXIT_BAD_INPUT
     bad = tmp_path / "bad.ply"
     bad.write_bytes(b"not a scan at all")
-    assert run_remote(server.url, bad, None, None, tmp_path / "out.json") == EXIT_FAILED
+    assert run_remote(server.url, bad, None, None, tmp_path / "out.json") == EXIT_BAD_INPUT  # 415 at upload
     assert not (tmp_path / "out.json").exists()
-    assert run_remote(f"http://127.0.0.1:{free_port()}", bad, None, None, None) == EXIT_UNREACHABLE
+    assert run_remote(f"http://127.0.0.1:{free_port()}", bad, None, None, None) == EXIT_SERVER
     assert "[connection_failed]" in capsys.readouterr().err
 
 

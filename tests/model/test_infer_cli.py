@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 
+from graphwrit3r.cli_output import EXIT_BAD_INPUT
 from graphwrit3r.model.io import write_point_cloud_ply, write_splat_file
 from graphwrit3r.schemas import SceneGraph
 
@@ -34,7 +35,7 @@ def test_infer_point_cloud_and_splat_only(tiny_checkpoint, tmp_path):
 def test_infer_reports_bad_input_as_json(tiny_checkpoint, tmp_path):
     (tmp_path / "bad.ply").write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 5\nend_header\n")
     done = _infer(str(tmp_path / "bad.ply"), "--model", str(tiny_checkpoint))
-    assert done.returncode == 2
+    assert done.returncode == EXIT_BAD_INPUT and not done.stdout
     assert "code" in json.loads(done.stderr.strip().splitlines()[-1])["error"]
     done = _infer(str(tmp_path / "bad.ply"), "--options", "{not json")
-    assert done.returncode == 2 and json.loads(done.stderr.strip().splitlines()[-1])["error"]["code"] == "invalid_options"
+    assert done.returncode == EXIT_BAD_INPUT and json.loads(done.stderr.strip().splitlines()[-1])["error"]["code"] == "invalid_options"

@@ -6,6 +6,7 @@ import argparse
 
 import pytest
 
+from graphwrit3r.cli_output import EXIT_BAD_INPUT
 from graphwrit3r.server import serve_cli
 
 
@@ -22,7 +23,7 @@ def test_unloadable_model_exits_non_zero_with_a_message(tmp_path, capsys, which)
         model_dir.mkdir()
     code = serve_cli.run(_args("--model", str(model_dir), "--data-dir", str(tmp_path / "data")))
     err = capsys.readouterr().err
-    assert code == 1
+    assert code == EXIT_BAD_INPUT
     assert "cannot load model directory" in err and "--model DIR" in err
 
 

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from graphwrit3r.cli import main
+from graphwrit3r.cli_output import EXIT_BAD_INPUT
 from graphwrit3r.model.evaluation.loaders import discover_scenes
 from graphwrit3r.model.evaluation.runner import EvalModality, evaluate
 from graphwrit3r.schemas.options import RelationPass
@@ -73,13 +74,13 @@ def test_merge_iou_merges_repeats_in_stored_predictions(tmp_path, build, capsys)
     assert pred_counts() == [n + 1, n + 1]  # stored graphs are scored as they are
     assert pred_counts("--merge-iou", "0.25") == [n, n]
     assert pred_counts("--merge-iou", "none") == [n + 1, n + 1]
-    assert main(["eval", "--data", str(data), "--predictions", str(preds), "--merge-iou", "lots"]) == 2
+    assert main(["eval", "--data", str(data), "--predictions", str(preds), "--merge-iou", "lots"]) == EXIT_BAD_INPUT
     assert "bad decoding option" in capsys.readouterr().err
 
 
 def test_eval_cli_reports_bad_dataset_with_a_code(tmp_path, capsys):
-    assert main(["eval", "--data", str(tmp_path / "nope"), "--predictions", str(tmp_path)]) == 2
-    assert json.loads(capsys.readouterr().err)["error"]["code"] == "dataset_not_found"
+    assert main(["eval", "--data", str(tmp_path / "nope"), "--predictions", str(tmp_path)]) == EXIT_BAD_INPUT
+    assert json.loads(capsys.readouterr().err.splitlines()[-1])["error"]["code"] == "dataset_not_found"
 
 
 def test_missing_scans_are_skipped_and_gt_objects_are_passed(tmp_path, build):
@@ -131,8 +132,8 @@ def test_unreadable_scan_is_recorded_and_the_run_goes_on(tmp_path, build):
 
 def test_eval_cli_reports_a_missing_model_with_a_code(tmp_path, build, capsys):
     data, _ = dataset(tmp_path, build)
-    assert main(["eval", "--data", str(data), "--model", str(tmp_path / "no-model"), "--no-progress"]) == 2
-    assert json.loads(capsys.readouterr().err)["error"]["code"] == "model_not_found"
+    assert main(["eval", "--data", str(data), "--model", str(tmp_path / "no-model"), "--no-progress"]) == EXIT_BAD_INPUT
+    assert json.loads(capsys.readouterr().err.splitlines()[-1])["error"]["code"] == "model_not_found"
 
 
 def test_no_align_decodes_scans_as_stored():

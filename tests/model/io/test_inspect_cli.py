@@ -13,6 +13,7 @@ import sys
 import numpy as np
 
 from graphwrit3r.cli import main
+from graphwrit3r.cli_output import EXIT_BAD_INPUT
 from graphwrit3r.model.io import write_point_cloud_ply, write_spz
 
 
@@ -32,8 +33,9 @@ def test_inspect_point_cloud_subprocess(tmp_path, make_cloud):
 def test_inspect_bad_file(tmp_path, capsys):
     (tmp_path / "bad.ply").write_bytes(b"ply\nformat ascii 1.0\nelement vertex 3\n")
     rc = main(["inspect", str(tmp_path / "bad.ply")])
-    out = json.loads(capsys.readouterr().out)
-    assert rc != 0
+    captured = capsys.readouterr()
+    out = json.loads(captured.err.splitlines()[-1])
+    assert rc == EXIT_BAD_INPUT and not captured.out
     assert out["error"]["code"] == "ply_header_invalid" and out["error"]["message"]
 
 
