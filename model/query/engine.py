@@ -19,6 +19,8 @@ score high ("couch"~"sofa" 0.86, "tv"~"television" 0.96, "chair"~"chairs" 0.82,
 "tv"~"tv stand" 0.63, "shelf"~"cabinet" 0.57), unrelated 0.1-0.4. A phrase that names a
 known category (see ``categories``) must reach 0.70, so "sofa" finds no chair; a free
 description reaches labels at 0.60 ("seat"~"chair" 0.77, "bookcase"~"shelf" 0.61).
+A compound label is a kind of its last word ("coffee table" for "table", ``kinds``) and
+scores at least 0.85 there, though the embedding alone gives it 0.66.
 Short prepositions embed poorly ("on"~"supported by" 0.25, "beside"~"close by" 0.41,
 "under"~"higher than" 0.85), so a predicate the lexicon knows is expanded and must match
 an expansion almost exactly (0.90; "beside" -> "close by" scores 1.0), while an unknown
@@ -374,16 +376,16 @@ class QueryEngine:
             return plan
         terms, triplet_table = self._vocabularies()
 
-        def scorer(vocabulary: Vocabulary, phrases: tuple[str, ...]) -> SlotScorer:
-            return SlotScorer(vocabulary, phrases, self.embedder.encode(list(phrases)))
+        def scorer(vocabulary: Vocabulary, phrases: tuple[str, ...], kinds: bool = False) -> SlotScorer:
+            return SlotScorer(vocabulary, phrases, self.embedder.encode(list(phrases)), kinds=kinds)
 
         if slots.subject is not None:
-            plan.subject = scorer(terms, (slots.subject,))
+            plan.subject = scorer(terms, (slots.subject,), kinds=True)
         if parsed.mode == "pattern":
             if slots.predicate is not None:
                 plan.predicate = scorer(terms, slots.predicate_phrases)
             if slots.object is not None:
-                plan.object = scorer(terms, (slots.object,))
+                plan.object = scorer(terms, (slots.object,), kinds=True)
         elif "triplet" in thresholds and slots.text is not None:
             plan.triplet = scorer(triplet_table, (slots.text,))
         return plan

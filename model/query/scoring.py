@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .kinds import with_kinds
 from .vocabulary import Vocabulary
 
 SCORE_DECIMALS = 4
@@ -27,17 +28,23 @@ def best_over_phrases(vectors: np.ndarray, phrases: np.ndarray) -> tuple[np.ndar
 
 @dataclass
 class SlotScorer:
-    """Scores rows of one vocabulary against one slot. ``full`` precomputes every row (cross-graph search)."""
+    """Scores rows of one vocabulary against one slot. ``full`` precomputes every row (cross-graph search).
+
+    ``kinds``: an object slot, where a compound label counts as a kind of the phrase (``kinds.py``).
+    """
 
     vocabulary: Vocabulary
     phrases: tuple[str, ...]
     phrase_vectors: np.ndarray
+    kinds: bool = False
     _all_sims: np.ndarray | None = None
     _all_via: np.ndarray | None = None
 
     def precompute_all(self) -> None:
         """Score the whole vocabulary once, so each graph is a gather (call after all graphs are indexed)."""
         self._all_sims, self._all_via = best_over_phrases(self.vocabulary.matrix, self.phrase_vectors)
+        if self.kinds:
+            self._all_sims = with_kinds(self._all_sims, self.vocabulary.texts(), self.phrases)
 
     def score(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(similarity, phrase index) per row."""
@@ -47,6 +54,8 @@ class SlotScorer:
             return np.zeros(0, dtype=np.float32), np.zeros(0, dtype=np.int64)
         unique, inverse = np.unique(rows, return_inverse=True)
         sims, via = best_over_phrases(self.vocabulary.matrix[unique], self.phrase_vectors)
+        if self.kinds:
+            sims = with_kinds(sims, self.vocabulary.texts(unique), self.phrases)
         return sims[inverse], via[inverse]
 
 

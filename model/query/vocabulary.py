@@ -30,6 +30,7 @@ class Vocabulary:
         self._encoder = encoder
         self.max_strings = max_strings
         self._rows: dict[str, int] = {}
+        self._texts: list[str] = []
         self._matrix = np.zeros((64, EMBEDDING_DIM), dtype=np.float32)
         self.generation = 0
 
@@ -41,8 +42,13 @@ class Vocabulary:
         """The embedded rows [len(self), 384] (a view; do not write to it)."""
         return self._matrix[: len(self._rows)]
 
+    def texts(self, rows: np.ndarray | None = None) -> list[str]:
+        """The string of each row (all rows when ``rows`` is None)."""
+        return list(self._texts) if rows is None else [self._texts[r] for r in rows]
+
     def clear(self) -> None:
         self._rows.clear()
+        self._texts.clear()
         self.generation += 1
 
     def rows(self, texts: Sequence[str]) -> np.ndarray:
@@ -70,3 +76,4 @@ class Vocabulary:
         self._matrix[start:needed] = vectors
         for offset, text in enumerate(texts):
             self._rows[text] = start + offset
+        self._texts.extend(texts)
