@@ -22,7 +22,7 @@ from .jobs import JobService
 from .metrics import ServerMetrics
 from .middleware import RequestContextMiddleware
 from .model_protocol import ScanReader, SceneGraphModel, default_scan_reader, load_model
-from .routes import health, jobs, query, scene_graphs
+from .routes import health, jobs, previews, query, scene_graphs
 from .settings import ServerSettings
 from .state import ServerState
 from .storage.base import Storage
@@ -98,6 +98,7 @@ def create_app(
     install_error_handlers(app)
     app.include_router(health.router)
     app.include_router(scene_graphs.router)
+    app.include_router(previews.router)
     app.include_router(jobs.router)
     app.include_router(query.router)
     if (VIEWER_DIR / "index.html").is_file():  # the browser viewer, when this build bundles it

@@ -27,6 +27,7 @@ from .events import EventLog
 from .logs import request_id_var
 from .metrics import ServerMetrics
 from .model_protocol import ScanReader, SceneGraphModel, batch_generate_of
+from .previews import PreviewStore
 from .settings import ServerSettings
 from .storage.base import JobRecord, Storage, UploadedFile, utc_now
 
@@ -112,6 +113,7 @@ class JobService:
         self.events = events
         self.metrics = metrics
         self.reader = reader
+        self.previews = PreviewStore(settings.data_dir / "previews")
         self._cond = threading.Condition()
         self._queue: deque[str] = deque()
         self._running: dict[str, _Running] = {}
@@ -317,7 +319,7 @@ class JobService:
             outcome = self._outcome(ctx)
             if outcome in ("cancelled", "timeout"):
                 raise _Abort(outcome)
-            self._succeed(job, graph, scans.inputs)
+            self._succeed(job, graph, scans)
         except ScanFormatError as exc:
             self._finish(job, JobStatus.FAILED, ErrorInfo(code=exc.code, message=exc.message, details=exc.details))
         except Exception as exc:
@@ -441,11 +443,12 @@ class JobService:
                 self.events.publish(job.id, JobEventType.RELATIONSHIP,
                                     {"relationship": rel.model_dump(mode="json")})
             job.progress.update(objects=len(graph.objects), relationships=len(graph.relationships))
-            self._succeed(job, graph, scans.inputs)
+            self._succeed(job, graph, scans)
 
-    def _succeed(self, job: JobRecord, graph: SceneGraph, inputs: list[ScanInput]) -> None:
-        if not graph.inputs and inputs:
-            graph = graph.model_copy(update={"inputs": inputs})
+    def _succeed(self, job: JobRecord, graph: SceneGraph, scans: PreparedScan) -> None:
+        if not graph.inputs and scans.inputs:
+            graph = graph.model_copy(update={"inputs": scans.inputs})
+        self.previews.save(graph.id, scans.point_cloud, scans.gaussians)  # before the graph: a link to it shows points
         self.storage.put_graph(graph, "inference")
         self.metrics.scene_objects.observe(len(graph.objects))
         self.metrics.scene_relationships.observe(len(graph.relationships))

@@ -213,7 +213,10 @@ def delete_scene_graph(request: Request, graph_id: str = GraphId, storage: Stora
                        ) -> Response:
     if not storage.delete_graph(graph_id):
         raise ApiError(404, "graph_not_found", f"no scene graph {graph_id!r}", {"graph_id": graph_id})
-    engine = get_state(request).query_engine
+    state = get_state(request)
+    if state.jobs is not None:
+        state.jobs.previews.delete(graph_id)
+    engine = state.query_engine
     if engine is not None:
         engine.forget(graph_id)
     return Response(status_code=204)

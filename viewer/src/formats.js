@@ -31,5 +31,5 @@ export function previewOf(fileName, buffer, maxPoints) {
     if (err instanceof PlyError) return { cloud: null, reason: `${err.code}: ${err.message}` };
     throw err;
   }
-  return { cloud: null, reason: "no in-browser preview for this format (boxes still appear)" };
+  return { cloud: null, reason: "no in-browser preview for this format: the server's preview appears with the graph" };
 }

@@ -1,8 +1,9 @@
 // Wires the viewer together: drop or pick a scan -> preview its points -> upload -> stream boxes.
 
-import { Api, apiRoot } from "./api.js";
+import { Api, EXPORTS, apiRoot } from "./api.js";
 import { modalityOf, previewOf } from "./formats.js";
 import { Panel } from "./panel.js";
+import { decodePreview } from "./preview.js";
 import { SceneView } from "./scene3d.js";
 
 const MAX_PREVIEW_POINTS = 200000;
@@ -14,7 +15,11 @@ let stopFollowing = null;
 const view = new SceneView(document.getElementById("view"), document.getElementById("labels"), {
   onPick: (id) => select(id),
 });
-const panel = new Panel(document.getElementById("panel"), { onSelect: (id) => select(id) });
+const panel = new Panel(document.getElementById("panel"), {
+  onSelect: (id) => select(id),
+  onHover: (id) => view.hover(id),
+});
+const TIDY_LABELS_ABOVE = 12; // more objects than this: overlapping labels hide unless "all labels" is ticked
 
 function select(id) {
   view.select(id);
@@ -32,11 +37,16 @@ function fail(err) {
   setPhase("error", `${state.error.code}: ${state.error.message}`, "error");
 }
 
-function showGraph(graph) {
+function showGraph(graph, { withPreview = false } = {}) {
   state.graph = graph;
   state.graphId = graph.id;
   view.setGraph(graph);
   panel.setGraph(graph);
+  const labelsAll = document.getElementById("labels-all");
+  if (!labelsAll.dataset.touched) labelsAll.checked = graph.objects.length <= TIDY_LABELS_ABOVE;
+  view.setLabelMode(labelsAll.checked ? "all" : "tidy");
+  document.getElementById("exports").hidden = false;
+  if (withPreview) loadPreview(graph.id);
   document.getElementById("query-text").disabled = false;
   history.replaceState(null, "", `#graph=${encodeURIComponent(graph.id)}`);
   setPhase("done", `graph ${graph.id}: ${graph.objects.length} objects, ${graph.relationships.length} relationships`, "ok");
@@ -74,18 +84,32 @@ async function handleFile(file) {
       view.addRelationship(d.relationship);
       panel.addRelationship(d.relationship);
     },
-    graph: (d) => showGraph(d.graph),
+    graph: (d) => showGraph(d.graph, { withPreview: !cloud }),
     error: (d) => fail(d.error || { code: "job_failed", message: "the job failed" }),
     connection: (readyState) => {
       if (readyState === EventSource.CLOSED) recoverFromJob(accepted.job_id).catch(fail);
     },
-  });
+  }, accepted.job_id);
+}
+
+/** The server's copy of the scan's points: what a shared link shows, and the preview of formats the browser cannot read. */
+async function loadPreview(graphId) {
+  try {
+    const buffer = await api.getPreview(graphId);
+    if (!buffer || state.graphId !== graphId) return;
+    const cloud = decodePreview(buffer);
+    view.setCloud(cloud);
+    state.previewPoints = cloud.count;
+    document.getElementById("preview-note").textContent = `${cloud.count.toLocaleString()} points of the scan (server preview)`;
+  } catch (err) {
+    document.getElementById("preview-note").textContent = `no scan preview: ${err.message}`;
+  }
 }
 
 /** The event stream was refused for good: ask the job itself how it ended. */
 async function recoverFromJob(jobId) {
   const job = await api.getJob(jobId);
-  if (job.status === "succeeded" && job.graph_id) showGraph(await api.getGraph(job.graph_id));
+  if (job.status === "succeeded" && job.graph_id) showGraph(await api.getGraph(job.graph_id), { withPreview: true });
   else if (job.error) fail(job.error);
   else setPhase("streaming", `job ${jobId}: ${job.status} (event stream closed; reload to follow it)`);
 }
@@ -138,6 +162,23 @@ function bindInputs() {
     const file = e.dataTransfer && e.dataTransfer.files[0];
     if (file) handleFile(file).catch(fail);
   });
+  const key = document.getElementById("api-key");
+  key.value = api.apiKey;
+  key.addEventListener("change", () => (api.apiKey = key.value.trim()));
+  const labelsAll = document.getElementById("labels-all");
+  labelsAll.addEventListener("change", () => {
+    labelsAll.dataset.touched = "1";
+    view.setLabelMode(labelsAll.checked ? "all" : "tidy");
+  });
+  const exports = document.getElementById("exports");
+  for (const [format, suffix] of EXPORTS) {
+    const button = document.createElement("button");
+    button.type = "button";
+    button.textContent = format === "json" ? "JSON" : format.toUpperCase();
+    button.dataset.format = format;
+    button.addEventListener("click", () => state.graphId && api.download(state.graphId, format, suffix).catch(fail));
+    exports.appendChild(button);
+  }
   document.getElementById("query").addEventListener("submit", (e) => {
     e.preventDefault();
     runQuery(document.getElementById("query-text").value);
@@ -149,7 +190,7 @@ async function loadFromHash() {
   if (!match) return;
   try {
     setPhase("loading", "loading graph...");
-    showGraph(await api.getGraph(decodeURIComponent(match[1])));
+    showGraph(await api.getGraph(decodeURIComponent(match[1])), { withPreview: true });
   } catch (err) {
     fail(err);
   }

@@ -8,7 +8,7 @@ function el(tag, className, text) {
 }
 
 export class Panel {
-  constructor(root, { onSelect }) {
+  constructor(root, { onSelect, onHover = () => {} }) {
     this.statusEl = root.querySelector("#status");
     this.countsEl = root.querySelector("#counts");
     this.objectList = root.querySelector("#objects");
@@ -16,6 +16,9 @@ export class Panel {
     this.selectedTitle = root.querySelector("#selected-title");
     this.queryResults = root.querySelector("#query-results");
     this.onSelect = onSelect;
+    this.onHover = onHover;
+    this.filterInput = root.querySelector("#object-filter");
+    this.filterInput.addEventListener("input", () => this._applyFilter());
     this.objects = new Map();
     this.relationships = [];
     this.selected = null;
@@ -44,8 +47,20 @@ export class Panel {
     item.dataset.id = String(obj.id);
     const [x, y, z] = obj.center.map((v) => v.toFixed(2));
     item.append(el("span", "name", `${obj.label} #${obj.id}`), el("span", "where", `(${x}, ${y}, ${z})`));
+    item.tabIndex = 0; // keyboard: Tab to a row, Enter or Space selects it
     item.addEventListener("click", () => this.onSelect(obj.id));
+    item.addEventListener("keydown", (e) => {
+      if (e.key === "Enter" || e.key === " ") {
+        e.preventDefault();
+        this.onSelect(obj.id);
+      }
+    });
+    item.addEventListener("mouseenter", () => this.onHover(obj.id));
+    item.addEventListener("mouseleave", () => this.onHover(null));
+    item.addEventListener("focus", () => this.onHover(obj.id));
+    item.addEventListener("blur", () => this.onHover(null));
     this.objectList.appendChild(item);
+    this._applyFilter(item);
     this._counts();
   }
 
@@ -94,6 +109,15 @@ export class Panel {
     return ids;
   }
 
+  /** Hide the rows whose "label #id" does not contain the filter text. */
+  _applyFilter(only) {
+    const text = this.filterInput.value.trim().toLowerCase();
+    for (const item of only ? [only] : this.objectList.children) {
+      const obj = this.objects.get(Number(item.dataset.id));
+      item.hidden = !!text && !(obj && `${obj.label} #${obj.id}`.toLowerCase().includes(text));
+    }
+  }
+
   _name(id) {
     const obj = this.objects.get(id);
     return obj ? `${obj.label} #${id}` : `#${id}`;
@@ -110,7 +134,9 @@ export class Panel {
     for (const rel of mine) {
       const item = el("li", "relationship", `${this._name(rel.subject)} ${rel.predicate} ${this._name(rel.object)}`);
       const other = rel.subject === this.selected ? rel.object : rel.subject;
+      item.tabIndex = 0;
       item.addEventListener("click", () => this.onSelect(other));
+      item.addEventListener("keydown", (e) => e.key === "Enter" && this.onSelect(other));
       this.relList.appendChild(item);
     }
     if (!mine.length) this.relList.appendChild(el("li", "none", "none"));

@@ -43,6 +43,9 @@ export class SceneView {
     this.selected = null;
     this.matches = null;
     this.framed = false;
+    this.lastFramed = null;
+    this.labelMode = "tidy";
+    this.hovered = null;
     this.raycaster = new THREE.Raycaster();
     this._renderQueued = false;
     this._bindPicking();
@@ -54,8 +57,10 @@ export class SceneView {
     const w = Math.max(1, this.container.clientWidth);
     const h = Math.max(1, this.container.clientHeight);
     this.renderer.setSize(w, h, false);
+    const changed = Math.abs(this.camera.aspect - w / h) > 1e-3;
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
+    if (changed && this.lastFramed) this.frame(this.lastFramed); // keep the scene inside a new shape
     this.requestRender();
   }
 
@@ -89,8 +94,47 @@ export class SceneView {
       const material = new THREE.PointsMaterial({ size: 2, sizeAttenuation: false, vertexColors: !!cloud.colors, color: cloud.colors ? 0xffffff : 0xb0b8c8 });
       this.cloud = new THREE.Points(geometry, material);
       this.world.add(this.cloud);
-      this.frame(this._bounds(this.cloud));
     }
+    this.frameAll();
+    this.requestRender();
+  }
+
+  /** Frame the cloud and every box together. */
+  frameAll() {
+    const box = new THREE.Box3();
+    if (this.cloud) box.union(this._bounds(this.cloud));
+    for (const entry of this.objects.values()) box.union(this._bounds(entry.group));
+    if (!box.isEmpty()) this.frame(box);
+  }
+
+  /** Each object's 8 box corners in normalised device coordinates (x, y in [-1, 1] = on screen). */
+  projectedBoxes() {
+    this.scene.updateMatrixWorld(true);
+    const v = new THREE.Vector3();
+    const out = {};
+    for (const [id, entry] of this.objects) {
+      const corners = [];
+      for (const cx of [-0.5, 0.5]) for (const cy of [-0.5, 0.5]) for (const cz of [-0.5, 0.5]) {
+        v.set(cx, cy, cz).applyMatrix4(entry.group.matrixWorld).project(this.camera);
+        corners.push([v.x, v.y, v.z]);
+      }
+      out[id] = corners;
+    }
+    return out;
+  }
+
+  cloudPointCount() {
+    return this.cloud ? this.cloud.geometry.getAttribute("position").count : 0;
+  }
+
+  /** "tidy": labels that would overlap a nearer one are hidden; "all": every label. */
+  setLabelMode(mode) {
+    this.labelMode = mode;
+    this.requestRender();
+  }
+
+  hover(id) {
+    this.hovered = id;
     this.requestRender();
   }
 
@@ -147,11 +191,7 @@ export class SceneView {
     for (const obj of graph.objects) this.addObject(obj);
     this.relationships = [...graph.relationships];
     this._rebuildEdges();
-    if (!this.cloud && graph.objects.length) {
-      const box = new THREE.Box3();
-      for (const entry of this.objects.values()) box.union(this._bounds(entry.group));
-      this.frame(box);
-    }
+    this.frameAll();
     if (keepSelected !== null && this.objects.has(keepSelected)) this.select(keepSelected);
     this.requestRender();
   }
@@ -181,9 +221,14 @@ export class SceneView {
     const radius = Math.max(box.getSize(new THREE.Vector3()).length() / 2, 0.5);
     this.controls.target.copy(center);
     const dir = new THREE.Vector3(1, 0.9, 1.2).normalize();
-    this.camera.position.copy(center).addScaledVector(dir, radius * 2.2);
+    // the bounding sphere inside the narrower of the two fields of view (a phone is taller than wide)
+    const vfov = THREE.MathUtils.degToRad(this.camera.fov);
+    const hfov = 2 * Math.atan(Math.tan(vfov / 2) * this.camera.aspect);
+    const distance = (radius / Math.sin(Math.min(vfov, hfov) / 2)) * 1.05;
+    this.camera.position.copy(center).addScaledVector(dir, distance);
     this.camera.near = radius / 100;
-    this.camera.far = radius * 50;
+    this.camera.far = distance + radius * 50;
+    this.lastFramed = box.clone();
     this.camera.updateProjectionMatrix();
     this.grid.position.set(center.x, box.min.y, center.z);
     this.requestRender();
@@ -250,12 +295,36 @@ export class SceneView {
     const w = this.container.clientWidth;
     const h = this.container.clientHeight;
     const v = new THREE.Vector3();
-    for (const entry of this.objects.values()) {
+    const placed = [];
+    const shown = [];
+    for (const [id, entry] of this.objects) {
       const [x, y, z] = entry.obj.center;
       v.set(x, y, z + entry.obj.size[2] / 2).applyMatrix4(this.world.matrixWorld).project(this.camera);
       const visible = v.z > -1 && v.z < 1 && Math.abs(v.x) <= 1.1 && Math.abs(v.y) <= 1.1;
+      const px = ((v.x + 1) / 2) * w;
+      const py = ((1 - v.y) / 2) * h;
+      const pinned = id === this.selected || id === this.hovered || (this.matches ? this.matches.has(id) : false);
+      shown.push({ entry, visible, px, py, depth: v.z, pinned });
+    }
+    // pinned labels first, then nearest first: a label that would cover an earlier one is hidden ("tidy")
+    shown.sort((a, b) => (b.pinned - a.pinned) || (a.depth - b.depth));
+    for (const item of shown) {
+      const { entry, px, py } = item;
+      let visible = item.visible;
+      if (visible && this.labelMode !== "all" && !item.pinned) {
+        const lw = entry.label.offsetWidth || 60;
+        const lh = entry.label.offsetHeight || 16;
+        const rect = [px - lw / 2, py - 1.2 * lh, px + lw / 2, py - 0.2 * lh];
+        visible = !placed.some((r) => rect[0] < r[2] && rect[2] > r[0] && rect[1] < r[3] && rect[3] > r[1]);
+        if (visible) placed.push(rect);
+      } else if (visible) {
+        const lw = entry.label.offsetWidth || 60;
+        const lh = entry.label.offsetHeight || 16;
+        placed.push([px - lw / 2, py - 1.2 * lh, px + lw / 2, py - 0.2 * lh]);
+      }
       entry.label.style.display = visible ? "" : "none";
-      if (visible) entry.label.style.transform = `translate(${((v.x + 1) / 2) * w}px, ${((1 - v.y) / 2) * h}px) translate(-50%, -120%)`;
+      entry.label.classList.toggle("pinned", item.pinned);
+      if (visible) entry.label.style.transform = `translate(${px}px, ${py}px) translate(-50%, -120%)`;
     }
   }
 
@@ -263,13 +332,22 @@ export class SceneView {
     const canvas = this.renderer.domElement;
     let down = null;
     canvas.addEventListener("pointerdown", (e) => (down = [e.clientX, e.clientY]));
+    canvas.addEventListener("pointermove", (e) => {
+      if (e.buttons) return;
+      const hit = this._pick(e);
+      if (hit !== this.hovered) this.hover(hit);
+    });
     canvas.addEventListener("pointerup", (e) => {
       if (!down || Math.hypot(e.clientX - down[0], e.clientY - down[1]) > CLICK_SLOP_PX) return;
-      const rect = canvas.getBoundingClientRect();
-      const ndc = new THREE.Vector2(((e.clientX - rect.left) / rect.width) * 2 - 1, -((e.clientY - rect.top) / rect.height) * 2 + 1);
-      this.raycaster.setFromCamera(ndc, this.camera);
-      const hits = this.raycaster.intersectObjects([...this.objects.values()].map((o) => o.fill), false);
-      this.onPick(hits.length ? hits[0].object.userData.objectId : null);
+      this.onPick(this._pick(e));
     });
+  }
+
+  _pick(e) {
+    const rect = this.renderer.domElement.getBoundingClientRect();
+    const ndc = new THREE.Vector2(((e.clientX - rect.left) / rect.width) * 2 - 1, -((e.clientY - rect.top) / rect.height) * 2 + 1);
+    this.raycaster.setFromCamera(ndc, this.camera);
+    const hits = this.raycaster.intersectObjects([...this.objects.values()].map((o) => o.fill), false);
+    return hits.length ? hits[0].object.userData.objectId : null;
   }
 }
