@@ -86,7 +86,7 @@ def test_the_camera_frames_every_box(browser, viewer_url: str, crowded_id: str, 
 
 
 VISIBLE_LABEL_RECTS_JS = """() => [...document.querySelectorAll('#labels .label')]
-  .filter((l) => l.style.display !== 'none')
+  .filter((l) => l.style.display !== 'none' && l.style.visibility !== 'hidden')
   .map((l) => { const r = l.getBoundingClientRect(); return [r.left, r.top, r.right, r.bottom]; })"""
 
 

@@ -322,7 +322,9 @@ export class SceneView {
         const lh = entry.label.offsetHeight || 16;
         placed.push([px - lw / 2, py - 1.2 * lh, px + lw / 2, py - 0.2 * lh]);
       }
-      entry.label.style.display = visible ? "" : "none";
+      // off screen: not laid out; hidden by a nearer label: laid out but invisible, so its width stays measurable
+      entry.label.style.display = item.visible ? "" : "none";
+      entry.label.style.visibility = visible ? "" : "hidden";
       entry.label.classList.toggle("pinned", item.pinned);
       if (visible) entry.label.style.transform = `translate(${px}px, ${py}px) translate(-50%, -120%)`;
     }
