@@ -12,6 +12,7 @@ MIN_MAX_OBJECTS = 9  # the largest shell: floor, ceiling, six walls, one door
 MAX_EXTENT_XY = 32.0  # the model's position bins span 0-32 m
 MAX_HOLES = 10_000
 MAX_PLACEMENT_TRIES = 1_000  # bounds the time a cramped room can take
+RELATION_SETS = ("v2", "3dssg")  # see relations.py
 MAX_SAMPLES = 2_000_000  # per modality: bounds memory (about 100 bytes per sample while generating)
 
 
@@ -65,6 +66,7 @@ class SynthConfig:
     close_by_distance: float = 0.5
     bigger_ratio: float = 2.0
     max_relations_per_subject: int = 3
+    relation_set: str = "v2"  # "v2": the nine predicates of generator v2; "3dssg": every predicate the boxes decide
     # placement effort (bounded rejection sampling)
     placement_tries: int = 25
 
@@ -96,6 +98,8 @@ class SynthConfig:
                      "density_variation", "floater_fraction", "blur_fraction"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise SynthConfigError(f"{name} must be in [0, 1]")
+        if self.relation_set not in RELATION_SETS:
+            raise SynthConfigError(f"relation_set must be one of {', '.join(RELATION_SETS)}")
         if not (self.make_point_cloud or self.make_gaussians):
             raise SynthConfigError("at least one of make_point_cloud and make_gaussians must be set")
         if self.points_per_m2 <= 0 or self.splats_per_m2 <= 0:

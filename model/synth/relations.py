@@ -30,6 +30,15 @@ front        ``a`` and ``b`` are a close-by pair, ``b`` has a front (chairs, sof
 Every non-structural object gets exactly one support relation (to the object it was placed
 on); close-by and bigger-than edges are added while the subject has fewer than
 ``max_relations_per_subject`` edges. The list is sorted by (subject, object, predicate id).
+
+The rules themselves live in :mod:`graphwrit3r.model.grounding.predicates`, which grounding
+at inference uses too. ``SynthConfig.relation_set`` picks the predicates written: ``"v2"`` (the
+default, the nine above) or ``"3dssg"``, which adds every other predicate the boxes decide:
+*supported by* beside each support edge and *inside* beside each *standing/lying in* (both
+uncapped, they restate the support), then for close-by pairs *smaller than* (the reverse of
+bigger than), *higher than* / *lower than* (tops at least HEIGHT_MIN apart) and *behind* /
+*left* / *right* of an object with a front (in its own frame, like *front*), while the subject
+has fewer than ``max_relations_per_subject`` edges.
 """
 
 from __future__ import annotations
@@ -38,19 +47,35 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from graphwrit3r.model.grounding.predicates import (
+    EMBED_MIN,
+    FLOOR_TOL,
+    LYING_RATIO,
+    REST_TOL,
+    WALL_CONTACT,
+    covered_by,
+    is_bigger,
+    is_close_by,
+    is_higher,
+    is_in_front,
+    is_upright,
+    rests_on,
+    side_of,
+    support_predicate,
+    wall_predicate,
+)
 from graphwrit3r.schemas.vocab import predicates_3dssg
 
 from .config import SynthConfig
-from .geometry import Box, box_overlap_depth, footprint_gap
+from .geometry import Box, footprint_gap
 from .parts import Kind
 from .world import WorldObject
 
-REST_TOL = 0.01
-LYING_RATIO = 0.3
-EMBED_MIN = 0.005
-WALL_CONTACT = 0.1
-FLOOR_TOL = 0.01
-COVER_TOL = 0.005
+__all__ = [
+    "EMBED_MIN", "FLOOR_TOL", "LYING_RATIO", "REST_TOL", "WALL_CONTACT", "Edge", "covered_by", "is_bigger",
+    "is_close_by", "is_in_front", "is_upright", "rests_on", "scene_relationships", "support_predicate",
+    "wall_predicate",
+]
 
 
 @dataclass(frozen=True)
@@ -58,48 +83,6 @@ class Edge:
     subject: int
     predicate: str
     object: int
-
-
-def is_upright(a: Box) -> bool:
-    return a.size[2] >= LYING_RATIO * max(a.size[0], a.size[1])
-
-
-def rests_on(a: Box, b_parts: tuple[Box, ...]) -> bool:
-    """``a``'s bottom touches the top of a part of ``b`` right under ``a``'s centre."""
-    centre = np.asarray(a.center[:2])[None]
-    return any(abs(a.bottom - p.top) <= REST_TOL and bool(p.contains_xy(centre, 1e-6)[0]) for p in b_parts)
-
-
-def covered_by(a: Box, b_parts: tuple[Box, ...]) -> bool:
-    """Some part of ``b`` lies above ``a`` (above its top) over ``a``'s centre: ``a`` is *in* ``b``."""
-    centre = np.asarray(a.center[:2])[None]
-    return any(p.bottom >= a.top - COVER_TOL and bool(p.contains_xy(centre)[0]) for p in b_parts)
-
-
-def support_predicate(a: Box, b_parts: tuple[Box, ...]) -> str | None:
-    """standing on / lying on / standing in / lying in, or None when ``a`` does not rest on ``b``."""
-    if not rests_on(a, b_parts):
-        return None
-    pose = "standing" if is_upright(a) else "lying"
-    return f"{pose} {'in' if covered_by(a, b_parts) else 'on'}"
-
-
-def wall_predicate(a: Box, wall: Box, floor_top: float) -> str | None:
-    """attached to (set into the wall) / hanging on (against it, off the floor), else None."""
-    depth = box_overlap_depth(a, wall)
-    if depth >= EMBED_MIN:
-        return "attached to"
-    if -WALL_CONTACT <= depth < EMBED_MIN and a.bottom > floor_top + FLOOR_TOL:
-        return "hanging on"
-    return None
-
-
-def is_close_by(a: Box, b: Box, distance: float) -> bool:
-    return footprint_gap(a, b) <= distance
-
-
-def is_bigger(a: Box, b: Box, ratio: float) -> bool:
-    return a.volume >= ratio * b.volume
 
 
 def _xy_bounds(boxes: list[Box]) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -159,5 +142,35 @@ def scene_relationships(objects: list[WorldObject], cfg: SynthConfig) -> list[Ed
             if objects[viewer].has_front and is_in_front(objects[other].box, objects[viewer].box) and \
                     per_subject.get(other, 0) < cfg.max_relations_per_subject:
                 add(other, "front", viewer)
+    if cfg.relation_set == "3dssg":
+        _add_3dssg_edges(objects, edges, close_pairs, cfg, add, per_subject)
     predicate_id = {name: k for k, name in enumerate(predicates_3dssg())}
     return sorted(edges, key=lambda e: (e.subject, e.object, predicate_id[e.predicate]))
+
+
+def _add_3dssg_edges(objects: list[WorldObject], edges: list[Edge], close_pairs: list[tuple[int, int]],
+                     cfg: SynthConfig, add, per_subject: dict[int, int]) -> None:
+    """The predicates of the ``"3dssg"`` relation set beyond the nine of ``"v2"`` (see the module doc)."""
+    for e in list(edges):
+        if e.predicate in ("standing on", "lying on", "standing in", "lying in"):
+            edges.append(Edge(e.subject, "supported by", e.object))
+            if e.predicate.endswith(" in"):
+                edges.append(Edge(e.subject, "inside", e.object))
+
+    def room_for(subject: int) -> bool:
+        return per_subject.get(subject, 0) < cfg.max_relations_per_subject
+
+    for s, o in close_pairs:
+        for big, small in ((s, o), (o, s)):
+            if is_bigger(objects[big].box, objects[small].box, cfg.bigger_ratio) and room_for(small):
+                add(small, "smaller than", big)
+        for high, low in ((s, o), (o, s)):
+            if is_higher(objects[high].box, objects[low].box):
+                if room_for(high):
+                    add(high, "higher than", low)
+                if room_for(low):
+                    add(low, "lower than", high)
+        for viewer, other in ((s, o), (o, s)):
+            side = side_of(objects[other].box, objects[viewer].box) if objects[viewer].has_front else None
+            if side in ("behind", "left", "right") and room_for(other):
+                add(other, side, viewer)
