@@ -89,12 +89,6 @@ def _xy_bounds(boxes: list[Box]) -> list[tuple[np.ndarray, np.ndarray]]:
     return [(c.min(axis=0), c.max(axis=0)) for c in (b.corners_xy() for b in boxes)]
 
 
-def is_in_front(a: Box, b: Box) -> bool:
-    """``a``'s centre is beyond ``b``'s front face (+y) and within ``b``'s width."""
-    local = b.to_local_xy(np.asarray(a.center[:2]))[0]
-    return bool(local[1] > b.size[1] / 2 and abs(local[0]) <= b.size[0] / 2)
-
-
 def scene_relationships(objects: list[WorldObject], cfg: SynthConfig) -> list[Edge]:
     """All ground-truth edges of a scene whose objects are already in canonical order."""
     floor_top = next((o.box.top for o in objects if o.kind == Kind.FLOOR), 0.0)

@@ -27,7 +27,7 @@ TABLE = Box((0.0, 0.0, 0.375), (1.2, 0.8, 0.75), 0.0)
 
 def test_every_3dssg_predicate_is_either_judged_or_not():
     vocab = set(predicates_3dssg())
-    assert JUDGED | UNJUDGED == vocab
+    assert vocab == JUDGED | UNJUDGED
     assert not JUDGED & UNJUDGED
 
 
