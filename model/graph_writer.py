@@ -13,6 +13,7 @@ from graphwrit3r.model.checkpoint import default_model_dir, load_checkpoint, sav
 from graphwrit3r.model.decoding import DecodeEvent, DecodeRequest, DecodeResult, GrammarTokenizer, decode
 from graphwrit3r.model.duplicates import DuplicateMerger, merge_duplicates
 from graphwrit3r.model.grammar import BinVocabulary
+from graphwrit3r.model.grounding.scene import SceneGrounding
 from graphwrit3r.model.inputs import PreparedScene, prepare_scene
 from graphwrit3r.model.io.types import GaussianSplat, PointCloud
 from graphwrit3r.model.language import (
@@ -27,6 +28,7 @@ from graphwrit3r.model.tokenizer import bin_token_ids
 from graphwrit3r.schemas import (
     BinnedObject,
     GenerateOptions,
+    Grounding,
     ModelInfo,
     RelationPass,
     Relationship,
@@ -127,6 +129,7 @@ class GraphWriter:
             self.prepare(r.get("point_cloud"), r.get("gaussians"), seed=o.seed or 0, align_walls=o.align_walls)
             for r, o in zip(requests, options, strict=True)
         ]
+        groundings = [_grounding(scene, o) for scene, o in zip(prepared, options, strict=True)]
         t_vox = time.perf_counter()
         for i in range(len(requests)):
             yield DecodeEvent("stage", {"stage": "encode"}, i)
@@ -150,7 +153,7 @@ class GraphWriter:
             yield DecodeEvent("stage", {"stage": "decode"}, i)
         mergers = [DuplicateMerger(_merge_iou(o)) for o in options]
         everyone = list(range(len(requests)))
-        results = yield from self._run_decode(first_pass, everyone, prepared, options, mergers, given_ids, should_stop)
+        results = yield from self._run_decode(first_pass, everyone, prepared, options, mergers, groundings, given_ids, should_stop)
         t_dec = time.perf_counter()
         timings = {
             "voxelize": (t_vox - started) * 1000,
@@ -158,7 +161,7 @@ class GraphWriter:
             "decode": (t_dec - t_enc) * 1000,
         }
         decoded = [self._decoded_objects(results[i], prepared[i], options[i]) for i in everyone]
-        kept = [_kept(pairs, options[i]) for i, pairs in enumerate(decoded)]
+        kept = [_kept(pairs, options[i], groundings[i]) for i, pairs in enumerate(decoded)]
         second = [i for i in everyone if _separate_pass(options[i]) and _can_relate(options[i], results[i], kept[i])]
         if second:
             for i in second:
@@ -171,14 +174,14 @@ class GraphWriter:
                     budget = options[i].model_copy(update={"max_new_tokens": options[i].max_new_tokens - results[i].tokens})
                     second_pass.append(DecodeRequest(self.prompt.embeds(self.model, projected[i], given), budget, given))
             related = yield from self._run_decode(
-                second_pass, second, prepared, options, mergers, given_ids, should_stop, [results[i].tokens for i in second]
+                second_pass, second, prepared, options, mergers, groundings, given_ids, should_stop, [results[i].tokens for i in second]
             )
             for i in second:
                 results[i] = _joined(results[i], related[i])
             timings["relate"] = (time.perf_counter() - t_dec) * 1000
         for i, request in enumerate(requests):
             scene_objects = [public for _, public in decoded[i]]  # _graph merges them as the stream did
-            graph = self._graph(scene_objects, self._relationships(results[i], given_ids[i]), options[i], request, timings)
+            graph = self._graph(scene_objects, self._relationships(results[i], given_ids[i]), options[i], request, timings, groundings[i])
             data = {"graph": graph.model_dump(mode="json"), "tokens": results[i].tokens, "text": results[i].text}
             yield DecodeEvent("graph", data, i)
 
@@ -205,6 +208,7 @@ class GraphWriter:
         prepared: list[PreparedScene],
         options: list[GenerateOptions],
         mergers: list[DuplicateMerger],
+        groundings: list[SceneGrounding | None],
         given_ids: list[list[int] | None],
         should_stop: Callable[[], bool] | None,
         tokens_before: list[int] | None = None,
@@ -221,7 +225,7 @@ class GraphWriter:
             if item.type == "progress" and tokens_before is not None:
                 item.data = item.data | {"tokens": item.data["tokens"] + tokens_before[item.scene]}
             item.scene = i
-            public = self._to_public_event(item, prepared[i], options[i], mergers[i], given_ids[i])
+            public = self._to_public_event(item, prepared[i], options[i], mergers[i], groundings[i], given_ids[i])
             if public is not None:
                 yield public
         return results
@@ -232,12 +236,15 @@ class GraphWriter:
         scene: PreparedScene,
         options: GenerateOptions,
         merger: DuplicateMerger,
+        grounding: SceneGrounding | None,
         given_ids: list[int] | None,
     ) -> DecodeEvent | None:
-        """The event in the input frame with public ids; None for an object or edge that merging removed."""
+        """The event in the input frame with public ids; None for an object or edge that merging or grounding removed."""
         if event.type == "object":
             obj = self._scene_object(BinnedObject(**event.data["object"]), scene, event.data["confidence"])
             if not merger.add(obj):
+                return None
+            if grounding is not None and (obj := grounding.object(obj)) is None:
                 return None
             return DecodeEvent("object", {"object": obj.model_dump(mode="json")}, event.scene)
         if event.type == "relationship":
@@ -246,6 +253,8 @@ class GraphWriter:
                 data["subject"] = given_ids[data["subject"]]
                 data["object"] = given_ids[data["object"]]
             rel = merger.relationship(Relationship(**data, confidence=event.data["confidence"]))
+            if rel is not None and grounding is not None:
+                rel = grounding.relationship(rel)
             if rel is None:
                 return None
             return DecodeEvent("relationship", {"relationship": rel.model_dump(mode="json")}, event.scene)
@@ -281,16 +290,24 @@ class GraphWriter:
         options: GenerateOptions,
         request: dict,
         timings: dict,
+        grounding: SceneGrounding | None = None,
     ) -> SceneGraph:
         # The grammar allows repeated edges and the decoder repeats objects; a graph holds each once.
         objects, relationships = merge_duplicates(objects, relationships, _merge_iou(options))
+        timings = dict(timings)
+        warnings = []
+        if grounding is not None:
+            objects, relationships = grounding.ground(objects, relationships)
+            warnings = grounding.warnings()
+            timings["ground"] = grounding.seconds * 1000
         inputs = request.get("inputs") or scan_inputs(request.get("point_cloud"), request.get("gaussians"))
         return SceneGraph(
             model=self.info,
             inputs=inputs,
             objects=objects,
             relationships=relationships,
-            timings_ms=dict(timings),
+            timings_ms=timings,
+            warnings=warnings,
         )
 
     def stream(self, point_cloud=None, gaussians=None, options=None, inputs=None, should_stop=None) -> Iterator[DecodeEvent]:
@@ -326,10 +343,28 @@ def _separate_pass(options: GenerateOptions) -> bool:
     return options.objects is None and options.relation_pass is RelationPass.SEPARATE
 
 
-def _kept(decoded: list[tuple[BinnedObject, SceneObject]], options: GenerateOptions) -> list[tuple[BinnedObject, SceneObject]]:
-    """The decoded objects that merging keeps, in decode order (what the graph and the stream hold)."""
+def _kept(
+    decoded: list[tuple[BinnedObject, SceneObject]], options: GenerateOptions, grounding: SceneGrounding | None = None
+) -> list[tuple[BinnedObject, SceneObject]]:
+    """The decoded objects that merging and grounding keep, in decode order (what the graph and the stream hold)."""
     merger = DuplicateMerger(_merge_iou(options))
-    return [(binned, public) for binned, public in decoded if merger.add(public)]
+    return [
+        (binned, public)
+        for binned, public in decoded
+        if merger.add(public) and (grounding is None or grounding.keeps(public))
+    ]
+
+
+def _grounding(scene: PreparedScene, options: GenerateOptions) -> SceneGrounding | None:
+    """The scene's grounding (None when off); the given objects of relation-only mode are scored, never dropped."""
+    if options.grounding is Grounding.OFF:
+        return None
+    return SceneGrounding.from_prepared(
+        scene,
+        min_evidence=options.min_evidence,
+        min_consistency=options.min_consistency,
+        drop_objects=options.objects is None,
+    )
 
 
 def _can_relate(options: GenerateOptions, result: DecodeResult, objects: list) -> bool:

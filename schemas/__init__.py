@@ -1,8 +1,8 @@
 """The one source of truth for the scene-graph format."""
 
 from .decoder_language import BinnedObject, BinnedRelationship, BinnedSceneGraph, BinRanges
-from .graph import Frame, ModelInfo, Relationship, ScanInput, SceneGraph, SceneObject, wrap_yaw
-from .options import GenerateOptions, GivenObject, RelationPass
+from .graph import Frame, GraphWarning, ModelInfo, Relationship, ScanInput, SceneGraph, SceneObject, wrap_yaw
+from .options import GenerateOptions, GivenObject, Grounding, RelationPass
 
 __all__ = [
     "BinRanges",
@@ -12,6 +12,8 @@ __all__ = [
     "Frame",
     "GenerateOptions",
     "GivenObject",
+    "GraphWarning",
+    "Grounding",
     "ModelInfo",
     "RelationPass",
     "Relationship",

@@ -53,6 +53,15 @@ class SceneObject(_Strict):
     size: Size3 = Field(description="Extents [dx, dy, dz] in metres along the object's own axes.")
     yaw: float = Field(gt=-math.pi, le=math.pi, allow_inf_nan=False, description="Radians about +z.")
     confidence: Probability | None = None
+    evidence: Probability | None = Field(
+        default=None,
+        description="How well the scan supports the box (grounding; null when grounding was off). See docs/grounding.md.",
+    )
+    evidence_detail: dict[str, Finite] | None = Field(
+        default=None,
+        description="The raw grounding measures: points (samples inside), surface (observed share), interior (core share).",
+        max_length=16,
+    )
 
     _label_ok = field_validator("label")(_encodable)
 
@@ -64,6 +73,10 @@ class Relationship(_Strict):
     predicate: str = Field(min_length=1, max_length=PREDICATE_MAX_CHARS)
     object: int = Field(ge=0, le=MAX_ID)
     confidence: Probability | None = None
+    consistency: Probability | None = Field(
+        default=None,
+        description="How well the two boxes bear out the predicate (grounding); null where geometry cannot judge it or grounding was off.",
+    )
 
     _predicate_ok = field_validator("predicate")(_encodable)
 
@@ -94,6 +107,13 @@ class ScanInput(_Strict):
     dropped: dict[str, int] = Field(default_factory=dict, description="Dropped elements by reason.")
 
 
+class GraphWarning(_Strict):
+    """Something the reader of a graph must know about it (e.g. the scan does not look like a room)."""
+
+    code: str = Field(min_length=1, max_length=64, pattern=r"^[a-z][a-z0-9_]*$", description="Stable, machine-readable.")
+    message: str = Field(min_length=1, max_length=500)
+
+
 def _new_id() -> str:
     return uuid.uuid4().hex
 
@@ -113,6 +133,7 @@ class SceneGraph(_Strict):
     objects: list[SceneObject] = Field(default_factory=list)
     relationships: list[Relationship] = Field(default_factory=list)
     timings_ms: dict[str, Finite] = Field(default_factory=dict)
+    warnings: list[GraphWarning] = Field(default_factory=list, max_length=100)
 
     @model_validator(mode="after")
     def _ids_consistent(self) -> SceneGraph:

@@ -16,6 +16,16 @@ class RelationPass(StrEnum):
     JOINT = "joint"
 
 
+class Grounding(StrEnum):
+    """Whether decoded elements are checked against the scan (see ``GenerateOptions.grounding``)."""
+
+    ON = "on"
+    OFF = "off"
+
+
+DEFAULT_MIN_EVIDENCE = 0.2  # chosen on the generated test rooms, see docs/grounding.md
+
+
 class GivenObject(BaseModel):
     """An object supplied by the caller for relation-only decoding (the paper's dagger variant)."""
 
@@ -78,6 +88,30 @@ class GenerateOptions(BaseModel):
             " names a kept object and the ids it copies are the ones it reads; joint: the relationships follow"
             " the objects in the same pass. Ignored in relation-only mode."
         ),
+    )
+    grounding: Grounding = Field(
+        default=Grounding.ON,
+        description=(
+            "on: every object gets an evidence score from the scan (points inside its box, observed surface,"
+            " occupied interior) and every relationship a consistency score from the two boxes (null where"
+            " geometry cannot judge the predicate); the graph warns when the scan shows no room."
+            " off: no scores, nothing dropped (for speed comparisons)."
+        ),
+    )
+    min_evidence: float | None = Field(
+        default=DEFAULT_MIN_EVIDENCE,
+        ge=0.0,
+        le=1.0,
+        description=(
+            "Drop decoded objects whose evidence is below this (their relationships go with them); null keeps"
+            " every object. Not applied to the given objects of relation-only mode, nor when grounding is off."
+        ),
+    )
+    min_consistency: float | None = Field(
+        default=None,
+        ge=0.0,
+        le=1.0,
+        description="Drop relationships whose consistency is below this; null (the default) keeps them all.",
     )
     temperature: float = Field(default=0.0, ge=0.0, le=5.0, description="0 means greedy.")
     top_p: float = Field(default=1.0, gt=0.0, le=1.0)

@@ -1,0 +1,145 @@
+"""Grounding of one decoded scene: evidence per object, consistency per relationship, graph warnings.
+
+One instance per scene serves the stream and the final graph, so an object is measured once
+and the streamed elements and the graph agree. Objects below ``min_evidence`` are dropped and
+their relationships with them (in the separate relationship pass they are never offered to the
+model); relationships below ``min_consistency`` are dropped; a relationship geometry cannot
+judge keeps ``consistency`` null and is never dropped for it.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from graphwrit3r.schemas.graph import GraphWarning, Relationship, SceneObject
+
+from .evidence import ObjectEvidence, ScanCells, object_evidence
+from .geometry import Box
+from .predicates import consistency
+from .room import room_structure
+
+if TYPE_CHECKING:
+    from graphwrit3r.model.inputs import PreparedScene
+
+MOSTLY_UNSUPPORTED = 0.5  # share of decoded objects dropped above which the graph carries a warning
+
+
+def box_of(obj: SceneObject) -> Box:
+    return Box(tuple(map(float, obj.center)), tuple(map(float, obj.size)), float(obj.yaw))
+
+
+class SceneGrounding:
+    """Checks decoded elements of one scene against its scan (cells in the graph's frame)."""
+
+    def __init__(
+        self,
+        cells: ScanCells,
+        min_evidence: float | None = None,
+        min_consistency: float | None = None,
+        drop_objects: bool = True,
+    ) -> None:
+        self.cells = cells
+        self.min_evidence = min_evidence if drop_objects else None
+        self.min_consistency = min_consistency
+        self._evidence: dict[int, ObjectEvidence] = {}
+        self._kept: dict[int, SceneObject] = {}
+        self._dropped: set[int] = set()
+        self.seconds = 0.0  # time spent grounding this scene (the benchmark reads it)
+
+    @classmethod
+    def from_prepared(cls, scene: PreparedScene, **settings) -> SceneGrounding:
+        """Grounding over the voxels the writer built, turned back into the input (graph) frame."""
+        started = time.perf_counter()
+        centers, counts = [], []
+        for encoder_input in (scene.point, scene.splat):
+            if encoder_input is None:
+                continue
+            n = len(encoder_input.grid_coord)
+            members = encoder_input.sample_voxel
+            counts.append(np.bincount(members[members >= 0], minlength=n)[:n] if members is not None else np.ones(n))
+            centers.append(scene.alignment.to_input(scene.grid.cell_centers(encoder_input.grid_coord)))
+        grounding = cls(ScanCells(np.concatenate(centers), np.concatenate(counts), scene.grid.cell_size), **settings)
+        grounding.seconds += time.perf_counter() - started
+        return grounding
+
+    @classmethod
+    def from_samples(
+        cls, xyz: np.ndarray, cell_size: float = 0.025, **settings
+    ) -> SceneGrounding:
+        """Grounding over raw samples [N, 3] (metres), put on a grid of ``cell_size`` first."""
+        xyz = np.asarray(xyz, np.float64).reshape(-1, 3)
+        cells = np.floor(xyz / cell_size).astype(np.int64)
+        unique, counts = np.unique(cells, axis=0, return_counts=True)
+        return cls(ScanCells((unique + 0.5) * cell_size, counts, cell_size), **settings)
+
+    def measure(self, obj: SceneObject) -> ObjectEvidence:
+        if obj.id not in self._evidence:
+            started = time.perf_counter()
+            self._evidence[obj.id] = object_evidence(box_of(obj), self.cells)
+            self.seconds += time.perf_counter() - started
+        return self._evidence[obj.id]
+
+    def object(self, obj: SceneObject) -> SceneObject | None:
+        """``obj`` with its evidence, or None when the scan does not support it (it is dropped)."""
+        measured = self.measure(obj)
+        if self.min_evidence is not None and measured.evidence < self.min_evidence:
+            self._dropped.add(obj.id)
+            self._kept.pop(obj.id, None)
+            return None
+        grounded = obj.model_copy(update={"evidence": round(measured.evidence, 4), "evidence_detail": measured.detail()})
+        self._kept[obj.id] = grounded
+        return grounded
+
+    def keeps(self, obj: SceneObject) -> bool:
+        return self.min_evidence is None or self.measure(obj).evidence >= self.min_evidence
+
+    def relationship(self, rel: Relationship) -> Relationship | None:
+        """``rel`` with its consistency, or None when it names a dropped object or falls below ``min_consistency``."""
+        if rel.subject in self._dropped or rel.object in self._dropped:
+            return None
+        subject, obj = self._kept.get(rel.subject), self._kept.get(rel.object)
+        if subject is None or obj is None:
+            return rel
+        started = time.perf_counter()
+        score = consistency(rel.predicate, box_of(subject), box_of(obj), self._floor_top())
+        self.seconds += time.perf_counter() - started
+        if score is not None and self.min_consistency is not None and score < self.min_consistency:
+            return None
+        return rel.model_copy(update={"consistency": None if score is None else round(score, 4)})
+
+    def _floor_top(self) -> float | None:
+        floors = [o for o in self._kept.values() if o.label == "floor"]
+        return max(box_of(o).top for o in floors) if floors else None
+
+    def ground(self, objects: list[SceneObject], relationships: list[Relationship]) -> tuple[list[SceneObject], list[Relationship]]:
+        """The whole-graph form: kept objects with evidence, relationships with consistency."""
+        kept = [g for o in objects if (g := self.object(o)) is not None]
+        edges = [r for rel in relationships if (r := self.relationship(rel)) is not None]
+        return kept, edges
+
+    def warnings(self) -> list[GraphWarning]:
+        """Graph-level warnings: the scan shows no room, or most decoded objects had no support in it."""
+        out = []
+        started = time.perf_counter()
+        structure = room_structure(self.cells.centers)
+        self.seconds += time.perf_counter() - started
+        if not structure.is_room:
+            missing = " and ".join(name for name, found in (("floor plane", structure.floor), ("walls", structure.walls)) if not found)
+            out.append(
+                GraphWarning(
+                    code="no_room_structure",
+                    message=f"the scan shows no {missing}: it may not be a room; objects the scan does not support were dropped",
+                )
+            )
+        decoded = len(self._kept) + len(self._dropped)
+        if decoded and len(self._dropped) > MOSTLY_UNSUPPORTED * decoded:
+            out.append(
+                GraphWarning(
+                    code="mostly_unsupported",
+                    message=f"{len(self._dropped)} of {decoded} decoded objects had too little support in the scan and were dropped",
+                )
+            )
+        return out
