@@ -13,13 +13,14 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
-from graphwrit3r.schemas.options import GenerateOptions, RelationPass
+from graphwrit3r.schemas.options import DEFAULT_MIN_EVIDENCE, GenerateOptions, Grounding, RelationPass
 
 from .config import MultiPredicate, ScoreConfig
+from .grounding import calibration, detection_counts, format_grounding
 from .loaders import EvaluationDataError, discover_scenes
 from .per_class import format_per_class_table
-from .runner import EvalModality, ModelPredictor, StoredPredictions, evaluate, summary_document
-from .table import format_table
+from .runner import EvalModality, ModelPredictor, StoredPredictions, evaluate, filtered_key, summary_document
+from .table import format_percent, format_table
 
 ALL_MODALITIES = "all"
 
@@ -64,6 +65,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="decode relationships in their own pass over the decoded objects (separate, the default) or after them (joint)",
     )
+    parser.add_argument(
+        "--grounding",
+        choices=[g.value for g in Grounding],
+        default=Grounding.ON.value,
+        help="on (default): decode with every object kept and scored, then report detection with and without"
+        " the evidence filter and a calibration table; off: no grounding",
+    )
+    parser.add_argument(
+        "--min-evidence",
+        type=float,
+        default=DEFAULT_MIN_EVIDENCE,
+        help=f"the evidence filter's threshold (default {DEFAULT_MIN_EVIDENCE}, the decoding default)",
+    )
     parser.add_argument("--device", default=None, help="torch device for the model (default: auto)")
     parser.add_argument(
         "--per-class", action="store_true", help="also print per-class recall, precision and centre distance"
@@ -100,6 +114,10 @@ def _base_options(args: argparse.Namespace) -> GenerateOptions | None:
         limits["relation_pass"] = RelationPass(args.relation_pass)
     if args.merge_iou is not None:
         limits["merge_iou"] = None if args.merge_iou.strip().lower() == "none" else args.merge_iou
+    if getattr(args, "grounding", Grounding.ON.value) == Grounding.OFF.value:
+        limits["grounding"] = Grounding.OFF
+    elif args.predictions is None:
+        limits["min_evidence"] = None  # every object kept and scored; the filter is applied when scoring
     return GenerateOptions(**limits) if limits else None
 
 
@@ -107,6 +125,10 @@ def run(args: argparse.Namespace) -> int:
     if args.limit is not None and args.limit < 1:
         print("graphwrit3r eval: --limit must be >= 1", file=sys.stderr)
         return 2
+    if not 0.0 <= args.min_evidence <= 1.0:
+        print("graphwrit3r eval: --min-evidence must be in [0, 1]", file=sys.stderr)
+        return 2
+    evidence_filter = args.min_evidence if args.grounding == Grounding.ON.value else None
     try:
         base_options = _base_options(args)
     except ValidationError as exc:
@@ -132,12 +154,16 @@ def run(args: argparse.Namespace) -> int:
             out_dir=args.out,
             progress=not args.no_progress,
             base_options=base_options,
+            evidence_filter=evidence_filter,
         )
     except EvaluationDataError as exc:
         print(json.dumps({"error": {"code": exc.code, "message": exc.message}}), file=sys.stderr)
         return 2
     table = format_table({name: result.summary(config) for name, result in results.items()})
     print(table)
+    grounding_text = _grounding_report(results, config, _modalities(args.modality), evidence_filter)
+    if grounding_text:
+        print("\n" + grounding_text)
     threshold = config.iou_thresholds[0]
     per_class = {
         name: format_per_class_table(result.per_class(config), threshold) for name, result in results.items()
@@ -145,6 +171,8 @@ def run(args: argparse.Namespace) -> int:
     if args.per_class:
         for name, text in per_class.items():
             print(f"\n{name}, per class (IoU {threshold:g}):\n{text}")
+        for name, result in results.items():
+            print(f"\n{name}, per predicate:\n{_predicate_table(result.per_predicate(config))}")
     for name, result in results.items():
         if result.skipped or result.errors:
             print(f"{name}: skipped {dict(result.skipped)}, errors {len(result.errors)}", file=sys.stderr)
@@ -153,7 +181,35 @@ def run(args: argparse.Namespace) -> int:
         doc = summary_document(results, config, extra)
         (args.out / "summary.json").write_text(json.dumps(doc, indent=1), encoding="utf-8")
         (args.out / "table.txt").write_text(table + "\n", encoding="utf-8")
+        if grounding_text:
+            (args.out / "grounding.txt").write_text(grounding_text + "\n", encoding="utf-8")
         (args.out / "per_class.txt").write_text(
             "".join(f"{name}:\n{text}\n\n" for name, text in per_class.items()), encoding="utf-8"
         )
     return 0
+
+
+def _grounding_report(results, config: ScoreConfig, modalities, evidence_filter: float | None) -> str:
+    """Detection with and without the evidence filter, and calibration, per modality ('' without a filter)."""
+    if evidence_filter is None:
+        return ""
+    threshold = config.iou_thresholds[0]
+    parts = []
+    for modality in modalities:
+        plain, filtered = results[str(modality)], results[filtered_key(modality, evidence_filter)]
+        rows = {}
+        for name, result in ((str(modality), plain), (filtered_key(modality, evidence_filter), filtered)):
+            rows[name] = detection_counts(result.scores, threshold) | {"f1": result.summary(config).get(f"f1@{threshold:g}")}
+        parts.append(f"{modality}: grounding (IoU {threshold:g})\n" + format_grounding(rows, calibration(plain.scores)))
+    return "\n\n".join(parts)
+
+
+def _predicate_table(rows: dict[str, dict[str, float]]) -> str:
+    """One line per ground-truth predicate: edges and recall at each k."""
+    if not rows:
+        return "(no ground-truth edges)"
+    keys = [k for k in next(iter(rows.values())) if k != "edges"]
+    lines = [f"{'predicate':<18} {'edges':>6} " + " ".join(f"{k.upper():>6}" for k in keys)]
+    for name, row in rows.items():
+        lines.append(f"{name:<18} {int(row['edges']):>6} " + " ".join(f"{format_percent(row[k]):>6}" for k in keys))
+    return "\n".join(lines)

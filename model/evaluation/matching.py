@@ -71,8 +71,15 @@ def detection_true_positives(iou: np.ndarray, threshold: float, same_class: np.n
     This is SpatialLM's per-scene protocol: one-to-one assignment maximising IoU, then a
     threshold on the assigned pairs.
     """
+    return int(detection_matches(iou, threshold, same_class).sum())
+
+
+def detection_matches(iou: np.ndarray, threshold: float, same_class: np.ndarray | None = None) -> np.ndarray:
+    """Per prediction (column of ``iou``): whether :func:`detection_true_positives` counts it."""
+    hits = np.zeros(iou.shape[1] if iou.ndim == 2 else 0, dtype=bool)
     if iou.size == 0:
-        return 0
+        return hits
     score = iou if same_class is None else np.where(same_class, iou, 0.0)
     rows, cols = linear_sum_assignment(-score)
-    return int((score[rows, cols] >= threshold - 1e-12).sum())
+    hits[cols] = score[rows, cols] >= threshold - 1e-12
+    return hits

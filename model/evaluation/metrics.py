@@ -39,7 +39,7 @@ from graphwrit3r.schemas.vocab import object_classes_3dssg, predicates_3dssg
 
 from .boxes import Box, iou_matrix
 from .config import MultiPredicate, ScoreConfig
-from .matching import detection_true_positives, match_objects
+from .matching import detection_matches, match_objects
 from .per_class import ClassCounts, scene_class_counts
 from .semantic import Embedder, VocabularyScorer, normalize_text, pessimistic_rank, triplet_rank
 
@@ -71,6 +71,9 @@ class SceneScores:
     predicate_ranks: list[float] = field(default_factory=list)
     triplet_ranks: list[float] = field(default_factory=list)
     per_class: dict[str, ClassCounts] = field(default_factory=dict)  # see :mod:`per_class`
+    predicate_classes: list[int] = field(default_factory=list)  # vocabulary index of each predicate_ranks entry
+    pred_evidence: list[float | None] = field(default_factory=list)  # grounding evidence of each prediction
+    pred_hits: list[bool] = field(default_factory=list)  # each prediction a true positive at the first IoU threshold
 
     @property
     def label_accuracy(self) -> float:
@@ -96,6 +99,9 @@ class SceneScores:
             "predicate_ranks": _json_ranks(self.predicate_ranks),
             "triplet_ranks": _json_ranks(self.triplet_ranks),
             "per_class": {name: counts.to_dict() for name, counts in self.per_class.items()},
+            "predicate_classes": list(self.predicate_classes),
+            "pred_evidence": list(self.pred_evidence),
+            "pred_hits": [bool(h) for h in self.pred_hits],
         }
 
     @classmethod
@@ -119,6 +125,9 @@ class SceneScores:
             predicate_ranks=ranks("predicate_ranks"),
             triplet_ranks=ranks("triplet_ranks"),
             per_class={name: ClassCounts.from_dict(c) for name, c in data.get("per_class", {}).items()},
+            predicate_classes=[int(c) for c in data.get("predicate_classes", [])],
+            pred_evidence=list(data.get("pred_evidence", [])),
+            pred_hits=[bool(h) for h in data.get("pred_hits", [])],
         )
 
 
@@ -200,8 +209,12 @@ def score_scene(pred: SceneGraph, gt: SceneGraph, config: ScoreConfig | None = N
         object_ranks=object_ranks,
     )
     same_class = (gt_class[:, None] == pred_top1[None, :]) if config.class_aware_detection else None
-    for threshold in config.iou_thresholds:
-        tp = detection_true_positives(iou, threshold, same_class)
+    for k, threshold in enumerate(config.iou_thresholds):
+        hits = detection_matches(iou, threshold, same_class)
+        tp = int(hits.sum())
+        if k == 0:
+            scores.pred_hits = hits.tolist()
+            scores.pred_evidence = [o.evidence for o in pred.objects]
         scores.true_positives[threshold] = tp
         scores.f1[threshold] = _f1(tp, len(pred.objects), len(gt.objects))
     scores.per_class = scene_class_counts(
@@ -246,11 +259,14 @@ def _score_edges(
                 )
         if config.multi_predicate is MultiPredicate.EACH:
             scores.predicate_ranks.extend(pred_ranks)
+            scores.predicate_classes.extend(true_predicates)
             scores.triplet_ranks.extend(triplet_ranks)
         elif config.multi_predicate is MultiPredicate.BEST:
+            scores.predicate_classes.append(true_predicates[int(np.argmin(pred_ranks))])
             scores.predicate_ranks.append(min(pred_ranks))
             scores.triplet_ranks.append(min(triplet_ranks))
         else:
+            scores.predicate_classes.append(true_predicates[int(np.argmax(pred_ranks))])
             scores.predicate_ranks.append(max(pred_ranks))
             scores.triplet_ranks.append(max(triplet_ranks))
 
@@ -326,4 +342,21 @@ def summarize(scores: Sequence[SceneScores], config: ScoreConfig | None = None) 
         out[f"pred_r@{k}"] = SceneScores.recall(predicate_ranks, k)
     for k in config.triplet_ks:
         out[f"triplet_r@{k}"] = SceneScores.recall(triplet_ranks, k)
+    return out
+
+
+def summarize_per_predicate(scores: Sequence[SceneScores], config: ScoreConfig | None = None) -> dict[str, dict[str, float]]:
+    """Predicate recall per ground-truth predicate: edges, and R@k for each ``predicate_ks`` (pooled)."""
+    config = config or ScoreConfig()
+    _, predicate_vocab, _ = _vocabularies(config)
+    ranks: dict[int, list[float]] = defaultdict(list)
+    for s in scores:
+        for cls, rank in zip(s.predicate_classes, s.predicate_ranks, strict=True):
+            ranks[cls].append(rank)
+    out = {}
+    for cls in sorted(ranks):
+        row: dict[str, float] = {"edges": len(ranks[cls])}
+        for k in config.predicate_ks:
+            row[f"r@{k}"] = SceneScores.recall(ranks[cls], k)
+        out[predicate_vocab[cls]] = row
     return out

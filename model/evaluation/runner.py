@@ -23,8 +23,9 @@ from graphwrit3r.schemas.graph import SceneGraph
 from graphwrit3r.schemas.options import GenerateOptions, GivenObject
 
 from .config import ScoreConfig
+from .grounding import filter_by_evidence
 from .loaders import EvaluationDataError, SceneFiles, load_graph_json
-from .metrics import SceneScores, ScoringError, score_scene, summarize
+from .metrics import SceneScores, ScoringError, score_scene, summarize, summarize_per_predicate
 from .per_class import summarize_per_class
 
 
@@ -121,6 +122,9 @@ class ModalityResult:
     def per_class(self, config: ScoreConfig) -> dict[str, dict[str, float | int | None]]:
         return summarize_per_class([s.per_class for s in self.scores], config.iou_thresholds)
 
+    def per_predicate(self, config: ScoreConfig) -> dict[str, dict[str, float]]:
+        return summarize_per_predicate(self.scores, config)
+
 
 def evaluate(
     scenes: Sequence[SceneFiles],
@@ -131,16 +135,21 @@ def evaluate(
     out_dir: Path | None = None,
     progress: bool = True,
     base_options: GenerateOptions | None = None,
+    evidence_filter: float | None = None,
 ) -> dict[str, ModalityResult]:
     """Predict and score every scene for every modality; write per-scene JSON under ``out_dir``.
 
     ``base_options`` are the decoding options of every scene (None: the model's defaults);
     ``gt_objects`` adds the scene's ground-truth objects to them (relation-only mode).
+    ``evidence_filter`` also scores each prediction without its objects below that evidence,
+    under the key ``filtered_key(modality, evidence_filter)``.
     """
     from graphwrit3r.model.io import ScanFormatError
 
     config = config or ScoreConfig()
     results = {str(m): ModalityResult() for m in modalities}
+    if evidence_filter is not None:
+        results |= {filtered_key(m, evidence_filter): ModalityResult() for m in modalities}
     bar = tqdm(total=len(scenes) * len(modalities), desc="eval", unit="scene", disable=not progress)
     try:
         for scene in scenes:
@@ -167,12 +176,21 @@ def evaluate(
                     continue
                 scores.scene_id = scene.name
                 result.scores.append(scores)
+                if evidence_filter is not None:
+                    filtered = score_scene(filter_by_evidence(pred, evidence_filter), gt, config)
+                    filtered.scene_id = scene.name
+                    results[filtered_key(modality, evidence_filter)].scores.append(filtered)
                 if out_dir is not None:
                     _write_scene(Path(out_dir) / str(modality), scene.name, pred, scores, config)
                 bar.update(1)
     finally:
         bar.close()
     return results
+
+
+def filtered_key(modality: EvalModality | str, min_evidence: float) -> str:
+    """The results key of a modality scored with the evidence filter."""
+    return f"{modality} evidence>={min_evidence:g}"
 
 
 def _write_scene(directory: Path, name: str, pred: SceneGraph, scores: SceneScores, config: ScoreConfig) -> None:
@@ -189,6 +207,7 @@ def summary_document(results: dict[str, ModalityResult], config: ScoreConfig, ex
         doc["modalities"][name] = {
             "summary": {k: (None if math.isnan(v) else v) for k, v in summary.items()},
             "per_class": result.per_class(config),
+            "per_predicate": result.per_predicate(config),
             "scenes_scored": len(result.scores),
             "skipped": dict(result.skipped),
             "errors": result.errors,

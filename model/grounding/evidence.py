@@ -109,5 +109,10 @@ def object_evidence(box: Box, cells: ScanCells) -> ObjectEvidence:
             shares.append(len(np.unique(patch[0] * n[1] + patch[1])) / (n[0] * n[1]))
     surface = float(np.mean(sorted(shares, reverse=True)[:OBSERVED_FACES]))
     interior = float(counts[in_core].sum() / points)
+    return ObjectEvidence(points, surface, interior, evidence_score(points, surface, interior))
+
+
+def evidence_score(points: float, surface: float, interior: float) -> float:
+    """The module's formula, from the raw measures (also what ``evidence_detail`` holds)."""
     score = (1.0 - math.exp(-points / POINTS_SCALE)) * surface**SURFACE_POWER * (1.0 - INTERIOR_WEIGHT * interior)
-    return ObjectEvidence(points, surface, interior, float(min(max(score, 0.0), 1.0)))
+    return float(min(max(score, 0.0), 1.0))

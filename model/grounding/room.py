@@ -6,8 +6,11 @@ trained on rooms. The graph then says so with a warning instead of presenting an
 * floor: the densest horizontal layer (FLOOR_LAYER thick) in the lowest FLOOR_SEARCH of the
   scan's height, found when its cells cover at least FLOOR_COVER of the scan's plan (on a
   PLAN_CELL grid, over the occupied columns) and at least FLOOR_MIN_AREA;
-* walls: plan columns whose occupied height spans at least WALL_HEIGHT above the floor (or the
-  scan's bottom); walls are found when such columns add up to WALL_MIN_LENGTH of wall.
+* walls: with the plan turned onto the walls' direction (``model/alignment.py``), plan columns
+  whose occupied height spans at least WALL_HEIGHT above the floor (or the scan's bottom), that
+  are thin (no tall column WALL_THICK_CELLS away on either side across the run) and lie in a
+  straight run of at least WALL_RUN_CELLS such columns; walls are found when those add up to
+  WALL_MIN_LENGTH. Bushes, people and furniture are tall too, but not thin straight runs.
 """
 
 from __future__ import annotations
@@ -15,6 +18,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import ndimage
+
+from graphwrit3r.model.alignment import estimate_wall_yaw, turn_about_z
 
 PLAN_CELL = 0.25
 FLOOR_LAYER = 0.1
@@ -23,6 +29,8 @@ FLOOR_COVER = 0.3
 FLOOR_MIN_AREA = 2.0
 WALL_HEIGHT = 1.5
 WALL_MIN_LENGTH = 4.0
+WALL_THICK_CELLS = 2
+WALL_RUN_CELLS = 6
 
 
 @dataclass(frozen=True)
@@ -45,27 +53,57 @@ def room_structure(centers: np.ndarray) -> RoomStructure:
     xyz = np.asarray(centers, np.float64).reshape(-1, 3)
     if len(xyz) == 0:
         return RoomStructure(False, None, 0.0)
+    xyz = turn_about_z(xyz, -estimate_wall_yaw(xyz))
     z = xyz[:, 2]
     bottom, top = np.percentile(z, [0.5, 99.5])
     plan = np.floor(xyz[:, :2] / PLAN_CELL).astype(np.int64)
     plan -= plan.min(axis=0)
-    column = plan[:, 0] * (int(plan[:, 1].max()) + 1) + plan[:, 1]
-    columns = np.unique(column)
-    floor_z = None
-    floor = False
-    search_top = bottom + FLOOR_SEARCH * max(top - bottom, FLOOR_LAYER)
-    layers = np.arange(bottom, max(search_top, bottom + FLOOR_LAYER) + 1e-9, FLOOR_LAYER / 2)
-    best = 0
-    for lo in layers:
-        in_layer = (z >= lo) & (z < lo + FLOOR_LAYER)
-        covered = len(np.unique(column[in_layer]))
-        if covered > best:
-            best, floor_z = covered, float(lo + FLOOR_LAYER / 2)
-    if floor_z is not None:
-        floor = best >= FLOOR_COVER * len(columns) and best * PLAN_CELL**2 >= FLOOR_MIN_AREA
+    shape = plan.max(axis=0) + 1
+    column = plan[:, 0] * shape[1] + plan[:, 1]
+    floor_z, covered = _floor_layer(z, column, bottom, top)
+    floor = covered >= FLOOR_COVER * len(np.unique(column)) and covered * PLAN_CELL**2 >= FLOOR_MIN_AREA
     base = floor_z if floor else bottom
     order = np.argsort(column, kind="stable")
     starts = np.r_[0, np.nonzero(np.diff(column[order]))[0] + 1]
+    keys = column[order][starts]
     heights = np.maximum.reduceat(z[order], starts) - np.maximum(np.minimum.reduceat(z[order], starts), base)
-    wall_length = float((heights >= WALL_HEIGHT).sum() * PLAN_CELL)
-    return RoomStructure(floor, floor_z if floor else None, wall_length)
+    tall = np.zeros(int(shape[0] * shape[1]), bool)
+    tall[keys[heights >= WALL_HEIGHT]] = True
+    wall = _thin_runs(tall.reshape(int(shape[0]), int(shape[1])))
+    return RoomStructure(bool(floor), floor_z if floor else None, float(wall.sum() * PLAN_CELL))
+
+
+def _floor_layer(z: np.ndarray, column: np.ndarray, bottom: float, top: float) -> tuple[float | None, int]:
+    """The centre height of the horizontal layer in the scan's lowest part covering most plan columns, and that count."""
+    search_top = bottom + FLOOR_SEARCH * max(top - bottom, FLOOR_LAYER)
+    best, floor_z = 0, None
+    for lo in np.arange(bottom, max(search_top, bottom + FLOOR_LAYER) + 1e-9, FLOOR_LAYER / 2):
+        covered = len(np.unique(column[(z >= lo) & (z < lo + FLOOR_LAYER)]))
+        if covered > best:
+            best, floor_z = covered, float(lo + FLOOR_LAYER / 2)
+    return floor_z, best
+
+
+def _thin_runs(tall: np.ndarray) -> np.ndarray:
+    """Tall plan cells in straight, thin runs along x or y (walls seen from above)."""
+    k = WALL_THICK_CELLS
+    padded = np.pad(tall, k)
+    out = np.zeros_like(tall)
+    for axis in (0, 1):  # the run goes along ``axis``; thinness is checked across it
+        across = 1 - axis
+        before = np.take(padded, range(0, padded.shape[across] - 2 * k), axis=across)
+        after = np.take(padded, range(2 * k, padded.shape[across]), axis=across)
+        before = np.take(before, range(k, k + tall.shape[axis]), axis=axis)
+        after = np.take(after, range(k, k + tall.shape[axis]), axis=axis)
+        thin = tall & ~before & ~after
+        structure = np.zeros((3, 3), bool)
+        structure[1, :] = axis == 1
+        structure[:, 1] = axis == 0
+        structure[1, 1] = True
+        labels, _ = ndimage.label(thin, structure=structure)
+        if labels.max() == 0:
+            continue
+        sizes = np.bincount(labels.ravel())
+        sizes[0] = 0
+        out |= sizes[labels] >= WALL_RUN_CELLS
+    return out

@@ -44,7 +44,7 @@ class SceneGrounding:
         self.cells = cells
         self.min_evidence = min_evidence if drop_objects else None
         self.min_consistency = min_consistency
-        self._evidence: dict[int, ObjectEvidence] = {}
+        self._evidence: dict[tuple, ObjectEvidence] = {}  # by id and box: the stream and the graph measure once
         self._kept: dict[int, SceneObject] = {}
         self._dropped: set[int] = set()
         self.seconds = 0.0  # time spent grounding this scene (the benchmark reads it)
@@ -76,11 +76,12 @@ class SceneGrounding:
         return cls(ScanCells((unique + 0.5) * cell_size, counts, cell_size), **settings)
 
     def measure(self, obj: SceneObject) -> ObjectEvidence:
-        if obj.id not in self._evidence:
+        key = (obj.id, obj.center, obj.size, obj.yaw)
+        if key not in self._evidence:
             started = time.perf_counter()
-            self._evidence[obj.id] = object_evidence(box_of(obj), self.cells)
+            self._evidence[key] = object_evidence(box_of(obj), self.cells)
             self.seconds += time.perf_counter() - started
-        return self._evidence[obj.id]
+        return self._evidence[key]
 
     def object(self, obj: SceneObject) -> SceneObject | None:
         """``obj`` with its evidence, or None when the scan does not support it (it is dropped)."""

@@ -1,0 +1,87 @@
+"""Object evidence on hand-made scans: observed boxes score high, boxes in empty space zero."""
+
+import numpy as np
+import pytest
+
+from graphwrit3r.model.grounding.evidence import ScanCells, evidence_score, object_evidence
+from graphwrit3r.model.grounding.geometry import Box
+
+CELL = 0.025
+
+
+def _cells(xyz: np.ndarray) -> ScanCells:
+    keys, counts = np.unique(np.floor(xyz / CELL).astype(np.int64), axis=0, return_counts=True)
+    return ScanCells((keys + 0.5) * CELL, counts, CELL)
+
+
+def _box_surface(box: Box, faces=range(6), n=4000, seed=0) -> np.ndarray:
+    """Points on the chosen faces (0/1: +-x, 2/3: +-y, 4/5: +-z) of ``box``."""
+    rng = np.random.default_rng(seed)
+    half = np.asarray(box.size) / 2
+    out = []
+    for face in faces:
+        axis, sign = face // 2, 1 - 2 * (face % 2)
+        local = rng.uniform(-half, half, (n, 3))
+        local[:, axis] = sign * half[axis]
+        out.append(local)
+    local = np.concatenate(out)
+    c, s = np.cos(box.yaw), np.sin(box.yaw)
+    world = np.c_[c * local[:, 0] - s * local[:, 1], s * local[:, 0] + c * local[:, 1], local[:, 2]]
+    return world + np.asarray(box.center)
+
+
+CABINET = Box((2.0, 3.0, 0.5), (1.0, 0.5, 1.0), 0.4)
+
+
+def test_a_fully_observed_box_has_full_evidence():
+    cells = _cells(_box_surface(CABINET))
+    measured = object_evidence(CABINET, cells)
+    assert measured.points == 6 * 4000
+    assert measured.surface == pytest.approx(1.0)
+    assert measured.interior == 0.0
+    assert measured.evidence > 0.99
+
+
+def test_a_box_in_empty_space_has_none():
+    cells = _cells(_box_surface(CABINET))
+    invented = Box((6.0, 3.0, 0.5), (1.0, 0.5, 1.0), 0.0)
+    measured = object_evidence(invented, cells)
+    assert (measured.points, measured.evidence) == (0, 0.0)
+    assert object_evidence(CABINET, _cells(np.zeros((0, 3)))).evidence == 0.0
+
+
+def test_seen_from_one_side_is_partial_and_half_off_is_lower():
+    front_only = object_evidence(CABINET, _cells(_box_surface(CABINET, faces=[2])))
+    # one face of the three best observed, plus the edge rows its points give the faces beside it
+    assert 1 / 3 <= front_only.surface <= 0.5
+    three_sides = object_evidence(CABINET, _cells(_box_surface(CABINET, faces=[2, 4, 0])))
+    assert three_sides.evidence > 0.95 > front_only.evidence > 0.4
+    shifted = Box((2.0 + 0.6 * np.cos(0.4), 3.0 + 0.6 * np.sin(0.4), 0.5), CABINET.size, CABINET.yaw)
+    assert object_evidence(shifted, _cells(_box_surface(CABINET))).evidence < 0.9
+
+
+def test_a_box_cut_by_a_wall_has_interior_points():
+    rng = np.random.default_rng(1)
+    wall = np.c_[rng.uniform(0, 4, 20000), np.full(20000, 1.0), rng.uniform(0, 2.5, 20000)]  # the plane y = 1
+    across = Box((2.0, 1.0, 0.5), (1.0, 1.0, 1.0), 0.0)
+    measured = object_evidence(across, _cells(wall))
+    assert measured.interior > 0.25  # the plane crosses the core
+    assert measured.evidence < object_evidence(across, _cells(_box_surface(across))).evidence
+
+
+def test_score_formula_is_monotone_and_bounded():
+    assert evidence_score(0, 1.0, 0.0) == 0.0
+    assert evidence_score(5, 1.0, 0.0) < evidence_score(50, 1.0, 0.0) <= 1.0
+    assert evidence_score(50, 0.2, 0.0) < evidence_score(50, 0.8, 0.0)
+    assert evidence_score(50, 1.0, 1.0) < evidence_score(50, 1.0, 0.0)
+
+
+def test_near_slices_the_axis_aligned_bounds():
+    rng = np.random.default_rng(2)
+    cells = _cells(rng.uniform(0, 10, (5000, 3)))
+    box = Box((5.0, 5.0, 5.0), (1.0, 2.0, 1.0), 0.3)
+    xyz, counts = cells.near(box, 0.0)
+    corners = box.corners_xy()
+    assert len(xyz) == len(counts) > 0
+    assert np.all(xyz[:, :2] >= corners.min(axis=0)) and np.all(xyz[:, :2] <= corners.max(axis=0))
+    assert np.all(np.abs(xyz[:, 2] - 5.0) <= 0.5)
