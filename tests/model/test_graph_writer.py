@@ -1,4 +1,8 @@
-"""End-to-end decoding with a tiny random-weight model: always-valid output under every limit."""
+"""End-to-end decoding with a tiny random-weight model: always-valid output under every limit.
+
+A random model writes boxes the scan does not support, so these tests keep every decoded object
+(``min_evidence=None``); grounding itself is tested in test_graph_writer_grounding.py.
+"""
 
 from __future__ import annotations
 
@@ -21,6 +25,7 @@ def _final(writer, **kwargs):
 def test_fifty_random_scenes_always_give_valid_graphs(tiny_writer):
     for seed in range(50):
         options = GenerateOptions(
+            min_evidence=None,
             temperature=1.0 + (seed % 3) * 0.5,
             seed=seed,
             max_objects=[0, 1, 3, 8, 20][seed % 5],
@@ -51,7 +56,7 @@ def test_fifty_random_scenes_always_give_valid_graphs(tiny_writer):
 
 
 def test_token_budget_closes_json_cleanly(tiny_writer):
-    options = GenerateOptions(temperature=1.5, seed=3, max_new_tokens=150, max_objects=50)
+    options = GenerateOptions(min_evidence=None, temperature=1.5, seed=3, max_new_tokens=150, max_objects=50)
     _, data = _final(tiny_writer, point_cloud=random_room(1, n=300), options=options)
     assert data["tokens"] <= 150
     json.loads(data["text"])  # a complete document, not a truncated one
@@ -61,6 +66,7 @@ def test_vocabularies_are_obeyed(tiny_writer):
     labels, predicates = set(), set()
     for seed in range(12):
         options = GenerateOptions(
+            min_evidence=None,
             labels=["chair", "table"], predicates=["next to"], temperature=1.5, seed=seed, max_objects=6, max_new_tokens=400
         )
         graph = tiny_writer.generate(point_cloud=random_room(2, n=300), options=options)
@@ -72,7 +78,7 @@ def test_vocabularies_are_obeyed(tiny_writer):
 
 
 def test_batch_of_three_equals_one_by_one(tiny_writer):
-    options = {"max_objects": 4, "max_relationships": 4, "max_new_tokens": 200}
+    options = {"max_objects": 4, "max_relationships": 4, "max_new_tokens": 200, "min_evidence": None}
     scenes = [random_room(s, n=200 + 100 * s) for s in range(3)]
     single = [tiny_writer.generate(point_cloud=s, options=options) for s in scenes]
     batch = tiny_writer.generate_batch([{"point_cloud": s, "options": options} for s in scenes])
@@ -82,7 +88,7 @@ def test_batch_of_three_equals_one_by_one(tiny_writer):
 
 
 def test_save_load_round_trip_gives_identical_outputs(tiny_writer, tmp_path):
-    options = {"max_objects": 3, "max_new_tokens": 150}
+    options = {"max_objects": 3, "max_new_tokens": 150, "min_evidence": None}
     cloud = random_room(5, n=300)
     before = tiny_writer.generate(point_cloud=cloud, options=options)
     again = GraphWriter.from_pretrained(tiny_writer.save_pretrained(tmp_path / "copy"), device="cpu")
@@ -98,7 +104,7 @@ def test_relation_only_mode_keeps_given_objects(tiny_writer):
         GivenObject(id=20, label="chair", center=(1.5, 1, 0.45), size=(0.5, 0.5, 0.9), yaw=0.5),
         GivenObject(id=30, label="floor", center=(2, 2, 0.0), size=(4, 4, 0.05)),
     ]
-    options = GenerateOptions(objects=given, temperature=1.0, seed=2, max_relationships=5, max_new_tokens=200)
+    options = GenerateOptions(min_evidence=None, objects=given, temperature=1.0, seed=2, max_relationships=5, max_new_tokens=200)
     graph = tiny_writer.generate(point_cloud=random_room(3, n=300), options=options)
     assert [o.id for o in graph.objects] == [10, 20, 30]
     assert graph.objects[1].center == (1.5, 1, 0.45)
@@ -107,7 +113,7 @@ def test_relation_only_mode_keeps_given_objects(tiny_writer):
 
 
 def test_stream_event_order_and_contents(tiny_writer):
-    options = GenerateOptions(temperature=1.0, seed=4, max_objects=3, max_relationships=3, max_new_tokens=300)
+    options = GenerateOptions(min_evidence=None, temperature=1.0, seed=4, max_objects=3, max_relationships=3, max_new_tokens=300)
     cloud = random_room(4, n=300)
     events, data = _final(tiny_writer, point_cloud=cloud, gaussians=splats_from(cloud), options=options)
     types = [e.type for e in events]
@@ -135,11 +141,11 @@ def test_turned_scan_is_decoded_aligned_and_returned_in_its_own_frame(tiny_write
     alignment = scan_alignment(cloud, None)
     assert abs(alignment.angle) > 0.5, "test room 4 is turned by about 40 degrees"
     limits = {"temperature": 1.0, "seed": 0, "max_objects": 4, "max_relationships": 2, "max_new_tokens": 300, "merge_iou": None}
-    events, data = _final(tiny_writer, point_cloud=cloud, options=GenerateOptions(**limits))
+    events, data = _final(tiny_writer, point_cloud=cloud, options=GenerateOptions(min_evidence=None, **limits))
     graph = SceneGraph.model_validate(data["graph"])
     assert graph.objects
     assert [e.data["object"] for e in events if e.type == "object"] == [o.model_dump(mode="json") for o in graph.objects]
-    as_aligned = tiny_writer.generate(point_cloud=alignment.point_cloud(cloud), options=GenerateOptions(align_walls=False, **limits))
+    as_aligned = tiny_writer.generate(point_cloud=alignment.point_cloud(cloud), options=GenerateOptions(align_walls=False, min_evidence=None, **limits))
     assert [o.id for o in as_aligned.objects] == [o.id for o in graph.objects]
     for turned_back, obj in zip((alignment.object_to_input(o) for o in as_aligned.objects), graph.objects, strict=True):
         assert turned_back.center == pytest.approx(obj.center)
@@ -149,7 +155,7 @@ def test_turned_scan_is_decoded_aligned_and_returned_in_its_own_frame(tiny_write
 
     given = [GivenObject(id=7, label="chair", center=(2.0, 1.0, 0.45), size=(0.5, 0.5, 0.9), yaw=0.3),
              GivenObject(id=8, label="floor", center=(2.0, 2.0, 0.0), size=(4, 4, 0.05))]
-    kept = tiny_writer.generate(point_cloud=cloud, options=GenerateOptions(objects=given, max_relationships=2, max_new_tokens=200))
+    kept = tiny_writer.generate(point_cloud=cloud, options=GenerateOptions(min_evidence=None, objects=given, max_relationships=2, max_new_tokens=200))
     assert [(o.id, o.center, o.yaw) for o in kept.objects] == [(7, (2.0, 1.0, 0.45), 0.3), (8, (2.0, 2.0, 0.0), 0.0)]
 
 
@@ -158,6 +164,7 @@ def test_separate_relation_pass_relates_the_kept_objects(tiny_writer):
     related_with_gaps = 0
     for seed in range(40):
         options = GenerateOptions(
+            min_evidence=None,
             temperature=0.7, seed=seed, max_objects=6, max_relationships=6, max_new_tokens=600,
             labels=["chair", "table"], predicates=["next to"], merge_iou=0.0,
         )
@@ -198,7 +205,7 @@ def test_the_model_writes_only_its_trained_words_unless_asked_for_open_text(tiny
     closed_labels, closed_predicates, open_labels = set(), set(), set()
     for seed in range(8):
         cloud = random_room(seed, n=300)
-        options = GenerateOptions(temperature=1.5, seed=seed, max_objects=5, max_relationships=5, max_new_tokens=400)
+        options = GenerateOptions(min_evidence=None, temperature=1.5, seed=seed, max_objects=5, max_relationships=5, max_new_tokens=400)
         graph = tiny_writer.generate(point_cloud=cloud, options=options)
         closed_labels |= {o.label for o in graph.objects}
         closed_predicates |= {r.predicate for r in graph.relationships}
@@ -231,10 +238,10 @@ def test_relationship_ids_survive_merging_in_either_pass(tiny_writer, monkeypatc
 
     monkeypatch.setattr(graph_writer, "decode", scripted_decode)
     cloud = random_room(0, n=300)
-    joint = tiny_writer.generate(point_cloud=cloud, options={"relation_pass": "joint", "align_walls": False})
+    joint = tiny_writer.generate(point_cloud=cloud, options={"relation_pass": "joint", "align_walls": False, "min_evidence": None})
     assert [o.id for o in joint.objects] == [0, 2] and not second_prompts
     assert [(r.subject, r.predicate, r.object) for r in joint.relationships] == [(0, "next to", 2)]
-    events = list(tiny_writer.stream(point_cloud=cloud, options={"align_walls": False}))
+    events = list(tiny_writer.stream(point_cloud=cloud, options={"align_walls": False, "min_evidence": None}))
     separate = SceneGraph.model_validate(events[-1].data["graph"])
     assert second_prompts == [[(0, "chair"), (1, "table")]]
     assert [o.id for o in separate.objects] == [0, 2]
