@@ -32,7 +32,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from graphwrit3r.model.evaluation.boxes import Box, iou_matrix
-from graphwrit3r.model.grounding.evidence import evidence_score
+from graphwrit3r.model.grounding.scene import SceneGrounding
 from graphwrit3r.model.io.types import PointCloud
 from graphwrit3r.model.synth import SynthConfig, generate_scene, scene_seed
 from graphwrit3r.schemas import GenerateOptions, SceneGraph
@@ -117,17 +117,31 @@ def decode(args) -> None:
               f"{[w.code for w in pred.warnings]}", flush=True)
 
 
-def report(directory: Path) -> dict:
+def _scan(name: str, kind: str, strength: float) -> PointCloud:
+    """The scan a stored graph was decoded from, regenerated from its name."""
+    index = int(name.rsplit("-", 1)[1])
+    if kind == "room":
+        config = replace(SynthConfig(make_gaussians=False), scan_artifact_strength=strength)
+        return generate_scene(scene_seed("test", index), config).point_cloud
+    return single_object(index)[0] if kind == "object" else outdoor_blob(index)
+
+
+def report(directory: Path, strength: float) -> dict:
+    """Scores of the stored graphs, with evidence and warnings measured again on the regenerated scans
+    (so a change to the evidence measures is scored without decoding again)."""
     rooms, others = [], []
-    for path in sorted(directory.glob("*.json")):
+    for path in sorted(p for p in directory.glob("*.json") if p.name != "report.json"):
         record = json.loads(path.read_text(encoding="utf-8"))
         pred, gt = SceneGraph.model_validate(record["pred"]), SceneGraph.model_validate(record["gt"])
-        evidence = np.array([evidence_score(**o.evidence_detail) for o in pred.objects], float)
+        grounding = SceneGrounding.from_samples(_scan(path.stem, record["kind"], strength).xyz)
+        evidence = np.array([grounding.measure(o).evidence for o in pred.objects], float)
         if record["kind"] == "room":
             rooms.append((evidence, true_positives(pred, gt), len(gt.objects)))
         else:
             real = true_positives(pred, gt, same_label=False)
-            others.append((record["kind"], evidence[~real], [w.code for w in pred.warnings], path.stem))
+            shell = np.array([grounding._shell_without_room(o) for o in pred.objects], bool)
+            evidence = np.where(shell, 0.0, evidence)  # what the writer drops as an invented room shell
+            others.append((record["kind"], evidence[~real], [w.code for w in grounding.warnings()], path.stem))
     out: dict = {"rooms": len(rooms), "filter": [], "calibration": [], "non_room": []}
     n_gt = sum(g for _, _, g in rooms)
     all_ev = np.concatenate([e for e, _, _ in rooms]) if rooms else np.zeros(0)
@@ -183,7 +197,7 @@ def main() -> None:
     args = parser.parse_args()
     if not args.reuse:
         decode(args)
-    out = report(args.out)
+    out = report(args.out, args.strength)
     print_report(out)
     (args.out / "report.json").write_text(json.dumps(out, indent=1), encoding="utf-8")
 

@@ -23,7 +23,7 @@ class Grounding(StrEnum):
     OFF = "off"
 
 
-DEFAULT_MIN_EVIDENCE = 0.2  # chosen on the generated test rooms, see docs/grounding.md
+DEFAULT_MIN_EVIDENCE = 0.4  # measured on perturbed test rooms and non-room scans, see docs/grounding.md
 
 
 class GivenObject(BaseModel):

@@ -5,18 +5,26 @@ that do not exist). The scan can say so. Every measure is taken on the occupied 
 scan (the voxel grid the writer already built, so it costs one sort per scene and a slice per
 box), in the box's own frame:
 
+* the *support band*: for a box taller than SUPPORT_MIN_HEIGHT, the cells in its lowest
+  SUPPORT_BAND are left out of every measure. They are the floor or the shelf the object stands
+  on, which a box anywhere on that surface would touch, so they say nothing about the object
+  (and an object's underside is never scanned anyway);
 * ``points``: scan samples (points and splats) inside the box grown by one cell;
 * ``surface``: the share of the box's surface that is observed. Each face is cut into patches
   of about PATCH_SIZE (at most MAX_PATCHES a side); a patch is observed when an occupied cell
   lies in the face's shell (the outer SHELL_SHARE of the box along the face's normal, at least
   two cells, grown by one cell outwards). The surface share is the mean over the faces of the
-  best-observed half of the box (three of its six faces): a scan sees an object from one side,
-  so its back, its underside or the face against a wall are missing on real objects too;
+  best-observed half of the box (three of its faces; the underside of a box taller than
+  SUPPORT_MIN_HEIGHT does not count): a scan sees an object from one side, so its back or the
+  face against a wall are missing on real objects too;
+* ``height``: the share of the box's height (in slices of about PATCH_SIZE, at most MAX_PATCHES)
+  that holds occupied cells: real furniture shows legs, seat and back, a box invented over
+  uneven ground or a low clutter pile only its lowest slices;
 * ``interior``: the share of the inside samples that lie in the box's core (inside every
   shell). High for a box cut through by a wall or a floor slab it should not contain; also
   high for furniture with inner surfaces (a seat, shelves), so it is reported but weighs little.
 
-``evidence = (1 - exp(-points / POINTS_SCALE)) * surface ** SURFACE_POWER * (1 - INTERIOR_WEIGHT * interior)``:
+``evidence = (1 - exp(-points / POINTS_SCALE)) * (surface * height) ** SURFACE_POWER * (1 - INTERIOR_WEIGHT * interior)``:
 no samples give 0, a box whose visible faces are all observed gives close to 1, and a box in
 empty space or off the scanned surfaces falls towards 0. The constants were chosen on the
 generated test rooms (see ``docs/grounding.md``).
@@ -38,6 +46,8 @@ POINTS_SCALE = 8.0
 SURFACE_POWER = 0.5
 INTERIOR_WEIGHT = 0.25
 OBSERVED_FACES = 3
+SUPPORT_BAND = 0.05
+SUPPORT_MIN_HEIGHT = 0.2
 
 
 @dataclass(frozen=True)
@@ -46,11 +56,13 @@ class ObjectEvidence:
 
     points: int
     surface: float
+    height: float
     interior: float
     evidence: float
 
     def detail(self) -> dict[str, float]:
-        return {"points": float(self.points), "surface": round(self.surface, 4), "interior": round(self.interior, 4)}
+        return {"points": float(self.points), "surface": round(self.surface, 4), "height": round(self.height, 4),
+                "interior": round(self.interior, 4)}
 
 
 class ScanCells:
@@ -83,21 +95,26 @@ def object_evidence(box: Box, cells: ScanCells) -> ObjectEvidence:
     xyz, counts = cells.near(box, margin)
     half = np.asarray(box.size, np.float64) / 2
     if len(xyz) == 0:
-        return ObjectEvidence(0, 0.0, 0.0, 0.0)
+        return ObjectEvidence(0, 0.0, 0.0, 0.0, 0.0)
     local = np.c_[box.to_local_xy(xyz[:, :2]), xyz[:, 2] - box.center[2]]
     inside = np.all(np.abs(local) <= half + margin, axis=1)
+    if box.size[2] > SUPPORT_MIN_HEIGHT:
+        inside &= local[:, 2] > SUPPORT_BAND - half[2]
     local, counts = local[inside], counts[inside]
     points = int(counts.sum())
     if points == 0:
-        return ObjectEvidence(0, 0.0, 0.0, 0.0)
+        return ObjectEvidence(0, 0.0, 0.0, 0.0, 0.0)
     shell = np.minimum(np.maximum(SHELL_SHARE * 2 * half, 2 * cells.cell_size), half)
     depth = half - np.abs(local)  # distance inside from the nearer face, per axis
     in_core = np.all(depth > shell, axis=1)
+    tall = box.size[2] > SUPPORT_MIN_HEIGHT
     shares = []
     for axis in range(3):
         others = [k for k in range(3) if k != axis]
         n = [int(min(max(round(2 * half[k] / PATCH_SIZE), 1), MAX_PATCHES)) for k in others]
         for positive in (True, False):
+            if axis == 2 and tall and not positive:
+                continue  # the underside: only the support band, left out above
             on_face = (depth[:, axis] <= shell[axis]) & ((local[:, axis] >= 0) == positive)
             if not on_face.any():
                 shares.append(0.0)
@@ -108,11 +125,16 @@ def object_evidence(box: Box, cells: ScanCells) -> ObjectEvidence:
             ]
             shares.append(len(np.unique(patch[0] * n[1] + patch[1])) / (n[0] * n[1]))
     surface = float(np.mean(sorted(shares, reverse=True)[:OBSERVED_FACES]))
+    slices = int(min(max(round(2 * half[2] / PATCH_SIZE), 1), MAX_PATCHES))
+    level = np.clip(((local[:, 2] + half[2]) / (2 * half[2]) * slices).astype(np.int64), 0, slices - 1)
+    bottom_slice = int(np.clip((SUPPORT_BAND / (2 * half[2]) * slices), 0, slices - 1)) if tall else 0
+    height = len(np.unique(level)) / (slices - bottom_slice)
     interior = float(counts[in_core].sum() / points)
-    return ObjectEvidence(points, surface, interior, evidence_score(points, surface, interior))
+    return ObjectEvidence(points, surface, min(height, 1.0), interior, evidence_score(points, surface, min(height, 1.0), interior))
 
 
-def evidence_score(points: float, surface: float, interior: float) -> float:
+def evidence_score(points: float, surface: float, height: float, interior: float) -> float:
     """The module's formula, from the raw measures (also what ``evidence_detail`` holds)."""
-    score = (1.0 - math.exp(-points / POINTS_SCALE)) * surface**SURFACE_POWER * (1.0 - INTERIOR_WEIGHT * interior)
+    observed = (surface * height) ** SURFACE_POWER
+    score = (1.0 - math.exp(-points / POINTS_SCALE)) * observed * (1.0 - INTERIOR_WEIGHT * interior)
     return float(min(max(score, 0.0), 1.0))

@@ -5,6 +5,11 @@ and the streamed elements and the graph agree. Objects below ``min_evidence`` ar
 their relationships with them (in the separate relationship pass they are never offered to the
 model); relationships below ``min_consistency`` are dropped; a relationship geometry cannot
 judge keeps ``consistency`` null and is never dropped for it.
+
+When the scan shows no walls (:mod:`room`), decoded walls, doors, windows and ceilings are
+unsupported whatever their evidence (the scan's own surfaces may touch them: a box of ground
+under an invented wall), and so is a floor when it shows no floor plane: that is the room a
+model trained on rooms invents around a single object or an outdoor scene.
 """
 
 from __future__ import annotations
@@ -19,11 +24,13 @@ from graphwrit3r.schemas.graph import GraphWarning, Relationship, SceneObject
 from .evidence import ObjectEvidence, ScanCells, object_evidence
 from .geometry import Box
 from .predicates import consistency
-from .room import room_structure
+from .room import RoomStructure, room_structure
 
 if TYPE_CHECKING:
     from graphwrit3r.model.inputs import PreparedScene
 
+WALL_LABELS = frozenset({"wall", "door", "window", "ceiling"})
+FLOOR_LABELS = frozenset({"floor"})
 MOSTLY_UNSUPPORTED = 0.5  # share of decoded objects dropped above which the graph carries a warning
 
 
@@ -48,6 +55,7 @@ class SceneGrounding:
         self._kept: dict[int, SceneObject] = {}
         self._dropped: set[int] = set()
         self.seconds = 0.0  # time spent grounding this scene (the benchmark reads it)
+        self._structure: RoomStructure | None = None
 
     @classmethod
     def from_prepared(cls, scene: PreparedScene, **settings) -> SceneGrounding:
@@ -86,7 +94,7 @@ class SceneGrounding:
     def object(self, obj: SceneObject) -> SceneObject | None:
         """``obj`` with its evidence, or None when the scan does not support it (it is dropped)."""
         measured = self.measure(obj)
-        if self.min_evidence is not None and measured.evidence < self.min_evidence:
+        if not self.keeps(obj):
             self._dropped.add(obj.id)
             self._kept.pop(obj.id, None)
             return None
@@ -95,7 +103,22 @@ class SceneGrounding:
         return grounded
 
     def keeps(self, obj: SceneObject) -> bool:
-        return self.min_evidence is None or self.measure(obj).evidence >= self.min_evidence
+        if self.min_evidence is None:
+            return True
+        return self.measure(obj).evidence >= self.min_evidence and not self._shell_without_room(obj)
+
+    @property
+    def structure(self) -> RoomStructure:
+        if self._structure is None:
+            started = time.perf_counter()
+            self._structure = room_structure(self.cells.centers)
+            self.seconds += time.perf_counter() - started
+        return self._structure
+
+    def _shell_without_room(self, obj: SceneObject) -> bool:
+        """A wall-like object in a scan without walls, or a floor in one without a floor plane."""
+        label = obj.label.strip().lower()
+        return (label in WALL_LABELS and not self.structure.walls) or (label in FLOOR_LABELS and not self.structure.floor)
 
     def relationship(self, rel: Relationship) -> Relationship | None:
         """``rel`` with its consistency, or None when it names a dropped object or falls below ``min_consistency``."""
@@ -124,9 +147,7 @@ class SceneGrounding:
     def warnings(self) -> list[GraphWarning]:
         """Graph-level warnings: the scan shows no room, or most decoded objects had no support in it."""
         out = []
-        started = time.perf_counter()
-        structure = room_structure(self.cells.centers)
-        self.seconds += time.perf_counter() - started
+        structure = self.structure
         if not structure.is_room:
             missing = " and ".join(name for name, found in (("floor plane", structure.floor), ("walls", structure.walls)) if not found)
             out.append(

@@ -25,7 +25,7 @@ def test_every_element_carries_its_scores_in_the_stream_and_the_graph(tiny_write
         assert streamed == [o.model_dump(mode="json") for o in graph.objects]
         for obj in graph.objects:
             assert 0.0 <= obj.evidence <= 1.0
-            assert set(obj.evidence_detail) == {"points", "surface", "interior"}
+            assert set(obj.evidence_detail) == {"points", "surface", "height", "interior"}
         for rel in graph.relationships:
             assert rel.consistency is None or 0.0 <= rel.consistency <= 1.0
         assert graph.timings_ms["ground"] >= 0.0

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from graphwrit3r.model.grounding.evidence import ScanCells, evidence_score, object_evidence
+from graphwrit3r.model.grounding.evidence import SUPPORT_BAND, ScanCells, evidence_score, object_evidence
 from graphwrit3r.model.grounding.geometry import Box
 
 CELL = 0.025
@@ -34,9 +34,11 @@ CABINET = Box((2.0, 3.0, 0.5), (1.0, 0.5, 1.0), 0.4)
 
 
 def test_a_fully_observed_box_has_full_evidence():
-    cells = _cells(_box_surface(CABINET))
+    samples = _box_surface(CABINET)
+    cells = _cells(samples)
     measured = object_evidence(CABINET, cells)
-    assert measured.points == 6 * 4000
+    above_band = samples[:, 2] > CABINET.bottom + SUPPORT_BAND  # the underside and the lowest 5 cm do not count
+    assert abs(measured.points - int(above_band.sum())) <= 0.01 * len(samples)
     assert measured.surface == pytest.approx(1.0)
     assert measured.interior == 0.0
     assert measured.evidence > 0.99
@@ -48,6 +50,15 @@ def test_a_box_in_empty_space_has_none():
     measured = object_evidence(invented, cells)
     assert (measured.points, measured.evidence) == (0, 0.0)
     assert object_evidence(CABINET, _cells(np.zeros((0, 3)))).evidence == 0.0
+
+
+def test_the_floor_under_a_box_is_no_evidence_for_it():
+    rng = np.random.default_rng(3)
+    floor = np.c_[rng.uniform(0, 6, 60000), rng.uniform(0, 6, 60000), np.zeros(60000)]
+    chair = Box((3.0, 3.0, 0.45), (0.5, 0.5, 0.9), 0.2)
+    rug = Box((3.0, 3.0, 0.005), (2.0, 1.5, 0.01), 0.2)
+    assert object_evidence(chair, _cells(floor)).evidence == 0.0
+    assert object_evidence(rug, _cells(floor)).evidence > 0.9  # a thin box keeps its lowest cells
 
 
 def test_seen_from_one_side_is_partial_and_half_off_is_lower():
@@ -70,10 +81,11 @@ def test_a_box_cut_by_a_wall_has_interior_points():
 
 
 def test_score_formula_is_monotone_and_bounded():
-    assert evidence_score(0, 1.0, 0.0) == 0.0
-    assert evidence_score(5, 1.0, 0.0) < evidence_score(50, 1.0, 0.0) <= 1.0
-    assert evidence_score(50, 0.2, 0.0) < evidence_score(50, 0.8, 0.0)
-    assert evidence_score(50, 1.0, 1.0) < evidence_score(50, 1.0, 0.0)
+    assert evidence_score(0, 1.0, 1.0, 0.0) == 0.0
+    assert evidence_score(5, 1.0, 1.0, 0.0) < evidence_score(50, 1.0, 1.0, 0.0) <= 1.0
+    assert evidence_score(50, 0.2, 1.0, 0.0) < evidence_score(50, 0.8, 1.0, 0.0)
+    assert evidence_score(50, 1.0, 0.2, 0.0) < evidence_score(50, 1.0, 0.8, 0.0)
+    assert evidence_score(50, 1.0, 1.0, 1.0) < evidence_score(50, 1.0, 1.0, 0.0)
 
 
 def test_near_slices_the_axis_aligned_bounds():

@@ -28,7 +28,7 @@ def test_true_objects_are_kept_and_invented_ones_dropped(room):
     kept_ids = {o.id for o in kept}
     assert {o.id for o in truth} <= kept_ids
     assert not kept_ids & {o.id for o in invented}
-    assert all(0.0 <= o.evidence <= 1.0 and set(o.evidence_detail) == {"points", "surface", "interior"} for o in kept)
+    assert all(0.0 <= o.evidence <= 1.0 and set(o.evidence_detail) == {"points", "surface", "height", "interior"} for o in kept)
     assert all(r.subject in kept_ids and r.object in kept_ids for r in kept_edges)
     judged = [r for r in kept_edges if r.predicate != "same as"]
     assert all(r.consistency is not None for r in judged)
