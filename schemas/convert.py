@@ -109,6 +109,8 @@ def to_3dssg(graph: SceneGraph, scan_id: str | None = None, closest_cutoff: floa
         }
         if obj.confidence is not None:
             entry["confidence"] = obj.confidence
+        if obj.evidence is not None:
+            entry["evidence"] = obj.evidence  # grounding (an extra field, as confidence is)
         objects.append(entry)
     relationships = []
     for rel in graph.relationships:

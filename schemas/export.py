@@ -125,8 +125,10 @@ _GRAPHML_KEYS: tuple[_Key, ...] = (
     _Key("n_sz", "node", "size_z", "double"),
     _Key("n_yaw", "node", "yaw", "double"),
     _Key("n_confidence", "node", "confidence", "double"),
+    _Key("n_evidence", "node", "evidence", "double"),
     _Key("e_predicate", "edge", "predicate", "string"),
     _Key("e_confidence", "edge", "confidence", "double"),
+    _Key("e_consistency", "edge", "consistency", "double"),
 )
 
 
@@ -185,11 +187,15 @@ def to_graphml(graph: SceneGraph) -> str:
         ]
         if obj.confidence is not None:
             fields.append(_data("n_confidence", float(obj.confidence)))
+        if obj.evidence is not None:
+            fields.append(_data("n_evidence", float(obj.evidence)))
         out.append(f'    <node id="{graphml_node_id(obj.id)}">' + "".join(fields) + "</node>")
     for index, rel in enumerate(graph.relationships):
         fields = [_data("e_predicate", rel.predicate)]
         if rel.confidence is not None:
             fields.append(_data("e_confidence", float(rel.confidence)))
+        if rel.consistency is not None:
+            fields.append(_data("e_consistency", float(rel.consistency)))
         out.append(
             f'    <edge id="e{index}" source="{graphml_node_id(rel.subject)}" target="{graphml_node_id(rel.object)}">'
             + "".join(fields) + "</edge>"
@@ -278,13 +284,13 @@ def _scene_extras(graph: SceneGraph, drawn: list[bool]) -> dict[str, object]:
         "objects": [
             {
                 "id": o.id, "label": o.label, "node": glb_node_name(o), "center_zup": list(o.center),
-                "size_zup": list(o.size), "yaw": o.yaw, "confidence": o.confidence,
+                "size_zup": list(o.size), "yaw": o.yaw, "confidence": o.confidence, "evidence": o.evidence,
             }
             for o in graph.objects
         ],
         "relationships": [
             {"subject": r.subject, "predicate": r.predicate, "object": r.object, "confidence": r.confidence,
-             "drawn": d}
+             "consistency": r.consistency, "drawn": d}
             for r, d in zip(graph.relationships, drawn, strict=True)
         ],
     }
