@@ -12,7 +12,8 @@ from graphwrit3r.schemas import GenerateOptions, SceneGraph
 
 # Small limits: a random model decodes noise, so bound how much of it we wait for. Sampling (not greedy)
 # with a seed, so a graph with objects turns up within a few seeds.
-FAST_OPTIONS = GenerateOptions(max_objects=4, max_relationships=4, max_new_tokens=400, temperature=1.0, seed=0)
+# a random model writes boxes the scan does not support: keep them all (grounding: test_grounding_options.py)
+FAST_OPTIONS = GenerateOptions(max_objects=4, max_relationships=4, max_new_tokens=400, temperature=1.0, seed=0, min_evidence=None)
 SEEDS_TO_TRY = 8
 
 

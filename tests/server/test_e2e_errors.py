@@ -59,7 +59,8 @@ def test_point_cloud_as_gaussians_is_422_wrong_modality(server, api, scans):
         api.assert_error(api.upload(client, {"gaussians": scans["ply_binary"][1]}), 422, "wrong_modality")
 
 
-@pytest.mark.parametrize("options", ['{"max_objects": -1}', '{"temperature": "hot"}', "{not json", '{"bogus": 1}'])
+@pytest.mark.parametrize("options", ['{"max_objects": -1}', '{"temperature": "hot"}', "{not json", '{"bogus": 1}',
+                                     '{"min_evidence": 1.5}', '{"grounding": "maybe"}', '{"min_consistency": -0.1}'])
 def test_bad_options_are_422(server, api, scans, options):
     with server.client() as client:
         response = api.upload(client, {"point_cloud": scans["ply_binary"][1]}, options=options)
