@@ -6,7 +6,7 @@ import pytest
 from graphwrit3r.cli import main
 from graphwrit3r.model.evaluation.loaders import discover_scenes
 from graphwrit3r.model.evaluation.runner import EvalModality, evaluate
-from graphwrit3r.schemas.options import RelationPass
+from graphwrit3r.schemas.options import GenerateOptions, RelationPass
 
 
 def dataset(tmp_path, build, with_scans=False):
@@ -142,7 +142,10 @@ def test_no_align_decodes_scans_as_stored():
 
     parser = argparse.ArgumentParser()
     add_arguments(parser)
-    assert _base_options(parser.parse_args(["--data", "d"])) is None, "no flags: the model's defaults, aligned"
+    plain = _base_options(parser.parse_args(["--data", "d"]))
+    # no flags: the model's defaults, aligned, except that every object is kept and scored (the filter is applied when scoring)
+    assert plain == GenerateOptions(min_evidence=None)
+    assert _base_options(parser.parse_args(["--data", "d", "--grounding", "off"])) == GenerateOptions(grounding="off")
     options = _base_options(parser.parse_args(["--data", "d", "--no-align", "--max-objects", "5"]))
     assert options.align_walls is False and options.max_objects == 5
     assert options.relation_pass is RelationPass.SEPARATE, "the default: relationships in their own pass"
