@@ -3,7 +3,12 @@
 import numpy as np
 import pytest
 
-from graphwrit3r.model.evaluation.grounding import calibration, detection_counts, filter_by_evidence, format_grounding
+from graphwrit3r.model.evaluation.grounding import (
+    calibration,
+    detection_counts,
+    filter_by_evidence,
+    format_grounding,
+)
 from graphwrit3r.model.evaluation.matching import detection_matches, detection_true_positives
 from graphwrit3r.model.evaluation.metrics import SceneScores
 from graphwrit3r.schemas.graph import Relationship, SceneGraph, SceneObject
