@@ -127,8 +127,10 @@ _GRAPHML_KEYS: tuple[_Key, ...] = (
     _Key("n_sz", "node", "size_z", "double"),
     _Key("n_yaw", "node", "yaw", "double"),
     _Key("n_confidence", "node", "confidence", "double"),
+    _Key("n_evidence", "node", "evidence", "double"),
     _Key("e_predicate", "edge", "predicate", "string"),
     _Key("e_confidence", "edge", "confidence", "double"),
+    _Key("e_consistency", "edge", "consistency", "double"),
 )
 
 
@@ -187,11 +189,15 @@ def to_graphml(graph: SceneGraph) -> str:
         ]
         if obj.confidence is not None:
             fields.append(_data("n_confidence", float(obj.confidence)))
+        if obj.evidence is not None:
+            fields.append(_data("n_evidence", float(obj.evidence)))
         out.append(f'    <node id="{graphml_node_id(obj.id)}">' + "".join(fields) + "</node>")
     for index, rel in enumerate(graph.relationships):
         fields = [_data("e_predicate", rel.predicate)]
         if rel.confidence is not None:
             fields.append(_data("e_confidence", float(rel.confidence)))
+        if rel.consistency is not None:
+            fields.append(_data("e_consistency", float(rel.consistency)))
         out.append(
             f'    <edge id="e{index}" source="{graphml_node_id(rel.subject)}" target="{graphml_node_id(rel.object)}">'
             + "".join(fields) + "</edge>"
