@@ -1,0 +1,114 @@
+"""Robustness benchmark: a model on clean synthetic test rooms and on each scan perturbation.
+
+Usage: ``python bench/bench_robustness.py [--model DIR] [--rooms 10] [--modality pcd|3dgs|both]
+[--conditions clean,y_up,...] [--up-axis z|y|-y|auto] [--max-new-tokens N]``.
+
+The first ``--rooms`` rooms of the test split are decoded clean and under every condition of
+``graphwrit3r.model.evaluation.robustness.conditions`` (0.3 % strays, 50 points under the floor,
+a corridor through each door, one unscanned wall, furniture x0.8 and x1.25, half the points
+dropped, the floor at z = -1.3 m, y-up and y-down files, a held-out style family). Printed per
+condition and modality: F1@0.25 and triplet R@50 with their change against the clean rooms of the
+same run, the median predicted/true furniture size over matched pairs, and for the scaling
+conditions the scale the furniture came back at (1.0: the model writes templates; the true
+scale: it measures). A condition this checkout cannot build is listed as skipped, with why.
+Writes ``bench/results/bench_robustness.json`` (or ``--out``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+from pathlib import Path
+
+import torch
+
+from graphwrit3r.model import GraphWriter
+from graphwrit3r.model.evaluation.config import ScoreConfig
+from graphwrit3r.model.evaluation.robustness.conditions import CONDITIONS, condition_named
+from graphwrit3r.model.evaluation.robustness.runner import (
+    benchmark_rooms,
+    format_rows,
+    json_ready,
+    report_rows,
+    run_condition,
+)
+from graphwrit3r.model.evaluation.runner import EvalModality
+from graphwrit3r.model.synth import SynthConfig
+from graphwrit3r.schemas import GenerateOptions
+
+RESULTS = Path(__file__).resolve().parent / "results" / "bench_robustness.json"
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--model", type=Path, default=None, help="checkpoint directory (default: the bundled model)")
+    parser.add_argument("--rooms", type=int, default=10, help="test-split rooms per condition")
+    parser.add_argument("--modality", choices=["pcd", "3dgs", "both"], default="pcd",
+                        help="scans the model sees; 'both' runs pcd, 3dgs and both")
+    parser.add_argument("--conditions", default=None, help="comma-separated subset (clean is always run)")
+    parser.add_argument("--up-axis", default=None, help="GenerateOptions.up_axis for every decode")
+    parser.add_argument("--max-new-tokens", type=int, default=None)
+    parser.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's)")
+    parser.add_argument("--out", type=Path, default=RESULTS)
+    return parser.parse_args(argv)
+
+
+def modalities(choice: str) -> list[EvalModality]:
+    return list(EvalModality) if choice == "both" else [EvalModality(choice)]
+
+
+def chosen_conditions(names: str | None):
+    if names is None:
+        return list(CONDITIONS)
+    wanted = ["clean", *(n.strip() for n in names.split(",") if n.strip() and n.strip() != "clean")]
+    return [condition_named(n) for n in wanted]
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    if args.rooms < 1:
+        print("bench_robustness: --rooms must be >= 1", file=sys.stderr)
+        return 2
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    try:
+        conditions = chosen_conditions(args.conditions)
+    except KeyError as exc:
+        print(f"bench_robustness: {exc.args[0]}", file=sys.stderr)
+        return 2
+    fields = {k: v for k, v in {"up_axis": args.up_axis, "max_new_tokens": args.max_new_tokens}.items() if v is not None}
+    options = GenerateOptions(**fields) if fields else None
+    writer = GraphWriter.from_pretrained(args.model)
+    generator_config = SynthConfig()
+    score_config = ScoreConfig()
+    rooms = benchmark_rooms(args.rooms, generator_config)
+    document: dict = {
+        "model": writer.info.model_dump(),
+        "model_dir": None if args.model is None else str(args.model),
+        "rooms": args.rooms,
+        "split": "test",
+        "options": None if options is None else options.model_dump(mode="json", exclude_defaults=True),
+        "modalities": {},
+        "machine": {"cpu_count": os.cpu_count(), "python": platform.python_version(), "torch_threads": torch.get_num_threads()},
+    }
+    for modality in modalities(args.modality):
+        results = {}
+        for condition in conditions:
+            results[condition.name] = run_condition(
+                condition, rooms, modality, writer.generate, generator_config, score_config, options
+            )
+            print(f"[{modality}] {condition.name}: {results[condition.name].seconds:.1f} s", file=sys.stderr, flush=True)
+        rows = report_rows(results, conditions, score_config)
+        print(f"\n{writer.info.name} {writer.info.version}, {args.rooms} test rooms, {modality}")
+        print(format_rows(rows))
+        document["modalities"][str(modality)] = rows
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(json_ready(document), indent=1), encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,1 @@
+"""Scan preprocessing before voxelization: outlier removal, framing and gravity alignment."""
