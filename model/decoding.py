@@ -56,6 +56,7 @@ class DecodeRequest:
     prompt_embeds: torch.Tensor  # [T, H]
     options: GenerateOptions
     given_objects: list[BinnedObject] | None = None  # relation-only mode: already in the prompt
+    end_objects: Callable[[], bool] | None = None  # True: close the objects list after the current object
 
 
 @dataclass
@@ -132,6 +133,8 @@ class _SceneState:
 
     @property
     def closing(self) -> bool:
+        if self.phase == 1 and self.request.end_objects is not None and self.request.end_objects():
+            return True
         return self.result.tokens + CLOSE_RESERVE_TOKENS >= self.options.max_new_tokens
 
     def forced_tokens(self) -> list[int]:

@@ -7,6 +7,12 @@ overlaps it; real scenes almost never hold two same-label objects that overlap m
 synthetic test split the largest such IoU is 0.03). Merging is greedy in decode order, so the
 streamed events and the final graph agree, and a merged object's relationships move to the
 object it was merged into instead of being lost.
+
+A decoder can also fall into a loop: the same label and nearly the same box again and again
+until the token budget runs out (the stage-15 model wrote 35 books into one real room, 14 of
+them "book standing in armchair"). Merging removes the repeats from the graph but not the time
+spent writing them; ``consecutive_repeats`` lets the writer end the objects section once a run
+of repeats shows the decoder has stopped adding anything (``GenerateOptions.max_repeats``).
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ class DuplicateMerger:
         self._kept: dict[str, list[tuple[int, Box]]] = {}
         self._merged_into: dict[int, int] = {}
         self._edges: set[tuple[int, str, int]] = set()
+        self.consecutive_repeats = 0  # objects merged in a row since the last kept one
 
     def add(self, obj: SceneObject) -> bool:
         """True when ``obj`` is kept; False when it repeats an earlier kept object (it is merged into that one)."""
@@ -36,9 +43,15 @@ class DuplicateMerger:
         for kept_id, kept_box in same_label:
             if box_iou(box, kept_box) > self.max_iou:
                 self._merged_into[obj.id] = kept_id
+                self.consecutive_repeats += 1
                 return False
         same_label.append((obj.id, box))
+        self.consecutive_repeats = 0
         return True
+
+    def runaway(self, max_repeats: int | None) -> bool:
+        """Whether the last ``max_repeats`` objects all repeated earlier ones (None: never)."""
+        return max_repeats is not None and self.consecutive_repeats >= max_repeats
 
     def relationship(self, rel: Relationship) -> Relationship | None:
         """``rel`` between kept objects, or None when merging made it a self-loop or a repeat of an earlier edge."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Generator, Iterator, Sequence
+from functools import partial
 from pathlib import Path
 
 import torch
@@ -22,10 +23,12 @@ from graphwrit3r.model.language import (
     object_to_binned,
 )
 from graphwrit3r.model.network import GraphWriterModel
+from graphwrit3r.model.preprocess.gravity import scan_gravity
 from graphwrit3r.model.prompt import PromptBuilder
 from graphwrit3r.model.tokenizer import bin_token_ids
 from graphwrit3r.schemas import (
     BinnedObject,
+    Frame,
     GenerateOptions,
     ModelInfo,
     RelationPass,
@@ -33,6 +36,7 @@ from graphwrit3r.schemas import (
     ScanInput,
     SceneGraph,
     SceneObject,
+    UpAxis,
     wrap_yaw,
 )
 
@@ -100,9 +104,18 @@ class GraphWriter:
     # --- inference ---------------------------------------------------------------------------
 
     def prepare(
-        self, point_cloud: PointCloud | None, gaussians: GaussianSplat | None, seed: int = 0, align_walls: bool = True
+        self,
+        point_cloud: PointCloud | None,
+        gaussians: GaussianSplat | None,
+        seed: int = 0,
+        align_walls: bool = True,
+        up_axis: UpAxis = UpAxis.Z,
     ) -> PreparedScene:
-        """Voxelize the scans, first turned so their walls run along x and y (``model/alignment.py``)."""
+        """Voxelize the scans, first turned so gravity points along -z (``model/preprocess/gravity.py``)
+        and their walls run along x and y (``model/alignment.py``)."""
+        gravity = scan_gravity(point_cloud, gaussians, up_axis, seed=seed)
+        point_cloud = None if point_cloud is None else gravity.point_cloud(point_cloud)
+        gaussians = None if gaussians is None else gravity.gaussians(gaussians)
         alignment = scan_alignment(point_cloud, gaussians, seed=seed) if align_walls else YawAlignment()
         scene = prepare_scene(
             None if point_cloud is None else alignment.point_cloud(point_cloud),
@@ -113,6 +126,7 @@ class GraphWriter:
             bin_margin=self.config.bin_origin_margin,
         )
         scene.alignment = alignment
+        scene.gravity = gravity
         return scene
 
     def stream_batch(
@@ -124,18 +138,19 @@ class GraphWriter:
         for i in range(len(requests)):
             yield DecodeEvent("stage", {"stage": "voxelize"}, i)
         prepared = [
-            self.prepare(r.get("point_cloud"), r.get("gaussians"), seed=o.seed or 0, align_walls=o.align_walls)
+            self.prepare(r.get("point_cloud"), r.get("gaussians"), seed=o.seed or 0, align_walls=o.align_walls, up_axis=o.up_axis)
             for r, o in zip(requests, options, strict=True)
         ]
         t_vox = time.perf_counter()
         for i in range(len(requests)):
             yield DecodeEvent("stage", {"stage": "encode"}, i)
         given_ids: list[list[int] | None] = [None if o.objects is None else [g.id for g in o.objects] for o in options]
+        mergers = [DuplicateMerger(_merge_iou(o)) for o in options]
         with torch.inference_mode():
             encoded = self.model.encode(prepared)
             projected = [self.model.project(e) for e in encoded]
             first_pass = []
-            for scene, tokens, opt in zip(prepared, projected, options, strict=True):
+            for scene, tokens, opt, merger in zip(prepared, projected, options, mergers, strict=True):
                 given = None
                 if opt.objects is not None:
                     given = [
@@ -144,11 +159,11 @@ class GraphWriter:
                     ]
                 elif _separate_pass(opt):
                     opt = opt.model_copy(update={"max_relationships": 0})
-                first_pass.append(DecodeRequest(self.prompt.embeds(self.model, tokens, given), opt, given))
+                end_objects = partial(merger.runaway, opt.max_repeats)
+                first_pass.append(DecodeRequest(self.prompt.embeds(self.model, tokens, given), opt, given, end_objects))
         t_enc = time.perf_counter()
         for i in range(len(requests)):
             yield DecodeEvent("stage", {"stage": "decode"}, i)
-        mergers = [DuplicateMerger(_merge_iou(o)) for o in options]
         everyone = list(range(len(requests)))
         results = yield from self._run_decode(first_pass, everyone, prepared, options, mergers, given_ids, should_stop)
         t_dec = time.perf_counter()
@@ -179,6 +194,8 @@ class GraphWriter:
         for i, request in enumerate(requests):
             scene_objects = [public for _, public in decoded[i]]  # _graph merges them as the stream did
             graph = self._graph(scene_objects, self._relationships(results[i], given_ids[i]), options[i], request, timings)
+            if not prepared[i].gravity.is_identity:
+                graph.frame = Frame(to_input=prepared[i].gravity.inverse().matrix())
             data = {"graph": graph.model_dump(mode="json"), "tokens": results[i].tokens, "text": results[i].text}
             yield DecodeEvent("graph", data, i)
 

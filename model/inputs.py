@@ -8,6 +8,7 @@ import numpy as np
 
 from graphwrit3r.model.alignment import YawAlignment
 from graphwrit3r.model.io.types import GaussianSplat, PointCloud
+from graphwrit3r.model.preprocess.rigid import RigidTransform
 from graphwrit3r.model.voxelize import GridSpec, Voxels, shared_grid, subsample_voxels, voxelize
 
 
@@ -27,7 +28,8 @@ class PreparedScene:
     splat: EncoderInput | None
     voxel_counts: dict[str, int]
     bin_origin: tuple[float, float, float]  # where position bin 0 lies (metres, aligned frame)
-    alignment: YawAlignment = field(default_factory=YawAlignment)  # aligned frame -> input frame
+    alignment: YawAlignment = field(default_factory=YawAlignment)  # aligned frame -> gravity frame
+    gravity: RigidTransform = field(default_factory=RigidTransform)  # input frame -> gravity frame (z up)
 
 
 def canonical_quaternions(quat: np.ndarray) -> np.ndarray:

@@ -2,7 +2,7 @@
 
 from .decoder_language import BinnedObject, BinnedRelationship, BinnedSceneGraph, BinRanges
 from .graph import Frame, ModelInfo, Relationship, ScanInput, SceneGraph, SceneObject, wrap_yaw
-from .options import GenerateOptions, GivenObject, RelationPass
+from .options import GenerateOptions, GivenObject, RelationPass, UpAxis
 
 __all__ = [
     "BinRanges",
@@ -14,6 +14,7 @@ __all__ = [
     "GivenObject",
     "ModelInfo",
     "RelationPass",
+    "UpAxis",
     "Relationship",
     "ScanInput",
     "SceneGraph",

@@ -79,9 +79,24 @@ class ModelInfo(_Strict):
     version: str = "0"
 
 
+Row4 = tuple[Finite, Finite, Finite, Finite]
+Matrix4 = tuple[Row4, Row4, Row4, Row4]
+
+
 class Frame(_Strict):
+    """The graph's coordinate frame: metres, z up (gravity along -z)."""
+
     units: Literal["m"] = "m"
     up: Literal["+z"] = "+z"
+    to_input: Matrix4 | None = Field(
+        default=None,
+        exclude_if=lambda value: value is None,  # graphs in the scan's own frame serialise as before
+        description=(
+            "Row-major 4x4 rigid transform from this graph's frame to the uploaded scan's frame"
+            " (p_scan = M [p_graph, 1]); set when the scan was turned to put gravity along -z"
+            " (GenerateOptions.up_axis), absent when the graph is in the scan's own frame."
+        ),
+    )
 
 
 class ScanInput(_Strict):

@@ -16,6 +16,15 @@ class RelationPass(StrEnum):
     JOINT = "joint"
 
 
+class UpAxis(StrEnum):
+    """Which axis of the uploaded scan points up (see ``GenerateOptions.up_axis``)."""
+
+    Z = "z"
+    Y = "y"
+    NEG_Y = "-y"
+    AUTO = "auto"
+
+
 class GivenObject(BaseModel):
     """An object supplied by the caller for relation-only decoding (the paper's dagger variant)."""
 
@@ -63,11 +72,30 @@ class GenerateOptions(BaseModel):
             " Not applied to the given objects of relation-only mode."
         ),
     )
+    max_repeats: int | None = Field(
+        default=3,
+        ge=1,
+        le=1000,
+        description=(
+            "End the objects section once this many objects in a row each repeated an earlier one (merged"
+            " by merge_iou): the decoder is looping, not finding objects. null never ends it early; no effect"
+            " when merge_iou is null."
+        ),
+    )
     align_walls: bool = Field(
         default=True,
         description=(
             "Turn the scan about z so that its walls run along x and y before decoding (the model reads"
             " axis-aligned rooms best); the graph is in the input frame either way. false decodes the scan as uploaded."
+        ),
+    )
+    up_axis: UpAxis = Field(
+        default=UpAxis.Z,
+        description=(
+            "Which axis of the scan points up: z (used as is), y (many mesh tools), -y (COLMAP and most"
+            " splat captures), or auto: measured from the floor and walls, which also levels a tilt of a"
+            " degree or more. Unless z, the scan is first turned so gravity points along -z; the graph is"
+            " in that turned frame (z up, as always) and its frame.to_input says how to get back to the file's."
         ),
     )
     relation_pass: RelationPass = Field(

@@ -1,0 +1,229 @@
+"""Gravity: which way is up in a scan, and the turn that puts it along +z.
+
+Why: the model reads z-up rooms with the floor below; most Gaussian-splat captures come in a
+camera (COLMAP) frame with y down, mesh tools often write y up, and a handheld scan is often
+tilted by a degree or two. ``up_axis`` says which: ``z`` (the file is z-up, used as is), ``y``
+or ``-y`` (an exact quarter turn), or ``auto``: the direction is measured from the scan.
+
+How ``auto`` measures it: surface normals from local PCA of a sample of the points; the three
+dominant orthogonal normal directions (floor/ceiling and the two wall directions of a Manhattan
+room, found by voting on the sphere); then which of them is vertical. A room is less tall than
+wide, so an axis clearly shorter than the other two (trimmed extents) is up; its sign puts the
+mass low (floor and furniture sit at the bottom, ceilings are often unscanned). The file's own z
+is kept whenever it already looks like gravity (a room-height extent with the mass at its low
+end) or nothing else is clearly better, so ``auto`` leaves z-up rooms as they are. The result is
+a quarter turn about the origin (exact, for y-up / y-down files) followed by the small turn that
+levels the floor about the scan's centre; tilts below ``MIN_TILT_DEG`` are left alone.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from graphwrit3r.model.io.types import GaussianSplat, PointCloud
+from graphwrit3r.schemas.options import UpAxis
+
+from .rigid import RigidTransform
+
+MAX_SAMPLE = 20_000
+NEIGHBOURS = 12
+PLANAR_RATIO = 0.05  # smallest / middle PCA eigenvalue of a point on a flat surface
+MIN_PLANAR_POINTS = 200
+CONE_DEG = 6.0  # a normal this close to a direction votes for it
+VOTE_DIRECTIONS = 2_000  # a hemisphere of directions, about 2.5 degrees apart
+MAX_VOTERS = 4_000  # the vote only finds the peaks; refining them uses every normal
+TRIM_PERCENT = 1.0  # extents between the 1st and 99th percentiles: strays do not stretch them
+INNER_MARGIN_M = 0.15  # the inner-mass skew leaves out the planes at both ends
+CLEARLY_SHORTER = 0.85  # an axis this much shorter than the next is the room's height
+MAX_ROOM_HEIGHT_M = 3.5  # the file's z is kept when it spans at most this with the mass low...
+KEEP_Z_SKEW = -0.1  # ...at least this low (mean position below the middle, in extent units)
+SWITCH_SKEW = 0.1  # without a clearly shorter axis, another axis needs a skew this strong
+SIGN_SKEW = 0.02  # below this the skew says nothing about which end is the floor
+MIN_TILT_DEG = 0.5
+MAX_TILT_DEG = 20.0
+MIN_SPLAT_OPACITY = 0.5
+# where a sign cannot be measured: the file's +z first, then y down (camera frames)
+SIGN_PRIOR = np.array([0.0, -0.3, 1.0])
+
+FILE_UP: dict[UpAxis, np.ndarray] = {
+    UpAxis.Z: np.array([0.0, 0.0, 1.0]),
+    UpAxis.Y: np.array([0.0, 1.0, 0.0]),
+    UpAxis.NEG_Y: np.array([0.0, -1.0, 0.0]),
+}
+
+
+@dataclass(frozen=True)
+class UpEstimate:
+    """The measured up direction (unit, file frame) and the evidence for it."""
+
+    up: np.ndarray
+    axes: np.ndarray  # [3, 3] rows: the dominant orthogonal normal directions
+    extents: np.ndarray  # [3] trimmed extent along each axis (m)
+    skews: np.ndarray  # [3] mass skew along each axis (negative: the mass lies at the low end)
+    chosen: int  # which row of ``axes`` is up
+
+
+def scan_gravity(point_cloud: PointCloud | None, gaussians: GaussianSplat | None, up_axis: UpAxis, seed: int = 0) -> RigidTransform:
+    """The transform from the file's frame to the gravity-aligned frame the model reads (z up)."""
+    up_axis = UpAxis(up_axis)
+    if up_axis is UpAxis.Z:
+        return RigidTransform()
+    if up_axis is not UpAxis.AUTO:
+        return RigidTransform(turn_to_z(FILE_UP[up_axis]))
+    xyz = _sample(point_cloud, gaussians, seed)
+    estimate = estimate_up(xyz) if xyz is not None else None
+    if estimate is None:
+        return RigidTransform()
+    return leveling(estimate.up, xyz.mean(axis=0))
+
+
+def leveling(up: np.ndarray, pivot: np.ndarray) -> RigidTransform:
+    """A quarter turn (about the origin) taking the nearest coordinate axis to +z, then the small
+    turn (about ``pivot``) taking ``up`` exactly to +z when it is between the tilt limits."""
+    up = np.asarray(up, np.float64) / np.linalg.norm(up)
+    axis = int(np.argmax(np.abs(up)))
+    nearest = np.zeros(3)
+    nearest[axis] = math.copysign(1.0, up[axis])
+    coarse = RigidTransform(turn_to_z(nearest))
+    turned_up = coarse.rotation @ up
+    tilt = math.degrees(math.acos(float(np.clip(turned_up[2], -1.0, 1.0))))
+    if not MIN_TILT_DEG <= tilt <= MAX_TILT_DEG:
+        return coarse
+    return coarse.then(RigidTransform.about(turn_to_z(turned_up), coarse.points(np.asarray([pivot]))[0]))
+
+
+def turn_to_z(up: np.ndarray) -> np.ndarray:
+    """The smallest rotation taking the unit vector ``up`` to +z (a half turn about x for -z)."""
+    up = np.asarray(up, np.float64) / np.linalg.norm(up)
+    axis = np.cross(up, [0.0, 0.0, 1.0])
+    s, c = float(np.linalg.norm(axis)), float(up[2])
+    if s < 1e-12:
+        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+    k = axis / s
+    skew = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + s * skew + (1 - c) * skew @ skew
+
+
+def estimate_up(xyz: np.ndarray) -> UpEstimate | None:
+    """Up from a sample of scan positions [N, 3]; None when the scan shows too few flat surfaces."""
+    normals = planar_normals(xyz)
+    if normals is None:
+        return None
+    axes = manhattan_axes(normals)
+    extents = np.empty(3)
+    skews = np.empty(3)
+    for i, axis in enumerate(axes):
+        extents[i], skews[i] = _extent_and_skew(xyz @ axis)
+    chosen = _vertical_axis(axes, extents, skews)
+    sign = _up_sign(axes[chosen], skews[chosen], keep_file_z=chosen == int(np.argmax(np.abs(axes[:, 2]))))
+    return UpEstimate(sign * axes[chosen], axes, extents, skews, chosen)
+
+
+def planar_normals(xyz: np.ndarray) -> np.ndarray | None:
+    """Unit normals [M, 3] (unsigned) of the sample points that lie on flat surfaces."""
+    if len(xyz) < max(MIN_PLANAR_POINTS, NEIGHBOURS):
+        return None
+    _, idx = cKDTree(xyz).query(xyz, k=NEIGHBOURS)
+    neighbours = xyz[idx] - xyz[idx].mean(axis=1, keepdims=True)
+    values, vectors = np.linalg.eigh(neighbours.transpose(0, 2, 1) @ neighbours)
+    flat = values[:, 0] < PLANAR_RATIO * np.maximum(values[:, 1], 1e-18)
+    if flat.sum() < MIN_PLANAR_POINTS:
+        return None
+    return vectors[flat, :, 0]
+
+
+def manhattan_axes(normals: np.ndarray) -> np.ndarray:
+    """Rows: the most common normal direction, the most common one orthogonal to it, and their cross product."""
+    directions = _hemisphere(VOTE_DIRECTIONS)
+    cos_cone = math.cos(math.radians(CONE_DEG))
+    voters = normals[:: max(1, len(normals) // MAX_VOTERS)].astype(np.float32)
+    votes = (np.abs(voters @ directions.T.astype(np.float32)) >= cos_cone).sum(axis=0)
+    first = _refined(normals, directions[int(np.argmax(votes))])
+    orthogonal = np.abs(directions @ first) < math.sin(math.radians(CONE_DEG))
+    if orthogonal.any() and votes[orthogonal].max() > 0:
+        second = _refined(normals, directions[orthogonal][int(np.argmax(votes[orthogonal]))])
+    else:
+        second = np.cross(first, [1.0, 0.0, 0.0] if abs(first[0]) < 0.9 else [0.0, 1.0, 0.0])
+    second = second - (second @ first) * first
+    second /= np.linalg.norm(second)
+    return np.stack([first, second, np.cross(first, second)])
+
+
+def _refined(normals: np.ndarray, direction: np.ndarray, rounds: int = 3) -> np.ndarray:
+    """The principal direction of the normals in a cone around ``direction``, re-centred a few times."""
+    cos_cone = math.cos(math.radians(CONE_DEG))
+    for _ in range(rounds):
+        near = normals[np.abs(normals @ direction) >= cos_cone]
+        if len(near) < 3:
+            break
+        _, vectors = np.linalg.eigh(near.T @ near)
+        direction = vectors[:, -1] * (1.0 if vectors[:, -1] @ direction >= 0 else -1.0)
+    return direction / np.linalg.norm(direction)
+
+
+def _hemisphere(count: int) -> np.ndarray:
+    """``count`` near-uniform unit vectors with z >= 0 (a Fibonacci lattice)."""
+    i = np.arange(count) + 0.5
+    z = i / count
+    r = np.sqrt(1 - z * z)
+    phi = i * math.pi * (3 - math.sqrt(5))
+    return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
+
+
+def _extent_and_skew(h: np.ndarray) -> tuple[float, float]:
+    """Trimmed extent along one axis, and where the mass lies: the mean position (0..1) minus 1/2,
+    of all points plus of the points between the two end planes."""
+    lo, hi = np.percentile(h, [TRIM_PERCENT, 100 - TRIM_PERCENT])
+    extent = float(hi - lo)
+    if extent <= 0:
+        return 0.0, 0.0
+    inner = h[(h > lo + INNER_MARGIN_M) & (h < hi - INNER_MARGIN_M)]
+    skew = float(np.mean((h - lo) / extent)) - 0.5
+    if len(inner):
+        skew += float(np.mean((inner - lo) / extent)) - 0.5
+    return extent, skew
+
+
+def _vertical_axis(axes: np.ndarray, extents: np.ndarray, skews: np.ndarray) -> int:
+    """Which axis is vertical: the file's z when it already looks like gravity, else a clearly
+    shorter axis, else one with a strong mass skew, else the file's z."""
+    file_z = int(np.argmax(np.abs(axes[:, 2])))
+    if extents[file_z] <= MAX_ROOM_HEIGHT_M and skews[file_z] * math.copysign(1.0, axes[file_z, 2]) <= KEEP_Z_SKEW:
+        return file_z
+    order = np.argsort(extents)
+    if extents[order[0]] < CLEARLY_SHORTER * extents[order[1]]:
+        return int(order[0])
+    strongest = int(np.argmax(np.abs(skews)))
+    if abs(skews[strongest]) >= SWITCH_SKEW and abs(skews[strongest]) > 2 * abs(skews[file_z]):
+        return strongest
+    return file_z
+
+
+def _up_sign(axis: np.ndarray, skew: float, keep_file_z: bool) -> float:
+    """+1 when ``axis`` points up: the mass lies at its low end. The file's z keeps its sign unless
+    the mass clearly lies at its top."""
+    prior = 1.0 if axis @ SIGN_PRIOR >= 0 else -1.0
+    if keep_file_z:
+        return -prior if skew * prior >= SWITCH_SKEW else prior
+    if abs(skew) < SIGN_SKEW:
+        return prior
+    return -1.0 if skew > 0 else 1.0
+
+
+def _sample(point_cloud: PointCloud | None, gaussians: GaussianSplat | None, seed: int) -> np.ndarray | None:
+    """At most ``MAX_SAMPLE`` finite positions (float64): the point cloud's, else the opaque splats'."""
+    if point_cloud is not None:
+        xyz = np.asarray(point_cloud.xyz)
+    elif gaussians is not None:
+        xyz = np.asarray(gaussians.xyz)[np.asarray(gaussians.opacity) >= MIN_SPLAT_OPACITY]
+    else:
+        return None
+    if len(xyz) > MAX_SAMPLE:
+        xyz = xyz[np.sort(np.random.default_rng(seed).choice(len(xyz), MAX_SAMPLE, replace=False))]
+    xyz = xyz.astype(np.float64)
+    xyz = xyz[np.isfinite(xyz).all(axis=1)]
+    return xyz if len(xyz) else None

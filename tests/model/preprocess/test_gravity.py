@@ -1,0 +1,75 @@
+"""Gravity from the scan: y-up and y-down files come back z-up, tilts are levelled, z-up rooms stay put."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from graphwrit3r.model.evaluation.robustness.conditions import Y_DOWN_FILE, Y_UP_FILE
+from graphwrit3r.model.io.types import PointCloud
+from graphwrit3r.model.preprocess.gravity import estimate_up, scan_gravity, turn_to_z
+from graphwrit3r.model.preprocess.rigid import RigidTransform
+from graphwrit3r.model.synth import SynthConfig, generate_scene, scene_seed
+from graphwrit3r.schemas import UpAxis
+
+SMALL = SynthConfig(make_gaussians=False, min_points=8_000, max_points=12_000)
+
+
+@pytest.fixture(scope="module")
+def rooms():
+    """A plain room and one with a ceiling (whose mass is spread evenly between floor and ceiling)."""
+    plain = generate_scene(scene_seed("test", 0), SMALL)
+    ceiling = generate_scene(scene_seed("test", 2), SynthConfig(make_gaussians=False, min_points=8_000, max_points=12_000, ceiling_probability=1.0))
+    return [plain.point_cloud, ceiling.point_cloud]
+
+
+def _up_error_deg(file_from_canonical: RigidTransform, cloud: PointCloud) -> tuple[float, RigidTransform]:
+    """Angle between canonical +z and the graph frame's +z, after the file is levelled by auto."""
+    gravity = scan_gravity(file_from_canonical.point_cloud(cloud), None, UpAxis.AUTO)
+    total = file_from_canonical.then(gravity)
+    up = total.rotation @ np.array([0.0, 0.0, 1.0])
+    return math.degrees(math.acos(min(1.0, float(up[2])))), total
+
+
+def test_auto_leaves_z_up_rooms_as_they_are(rooms):
+    for cloud in rooms:
+        assert scan_gravity(cloud, None, UpAxis.AUTO).is_identity
+
+
+@pytest.mark.parametrize("file_axes", [Y_UP_FILE, Y_DOWN_FILE], ids=["y_up", "y_down"])
+def test_auto_turns_y_up_and_y_down_files_back_exactly(rooms, file_axes):
+    for cloud in rooms:
+        error, total = _up_error_deg(RigidTransform(file_axes), cloud)
+        assert error == 0.0
+        assert np.allclose(total.rotation, np.eye(3)) and np.allclose(total.translation, 0.0)
+
+
+def test_auto_levels_a_tilt_about_the_scan(rooms):
+    for cloud in rooms:
+        centre = cloud.xyz.mean(axis=0)
+        tilt = RigidTransform.about(Rotation.from_rotvec(math.radians(1.5) * np.array([0.6, 0.8, 0.0])).as_matrix(), centre)
+        error, total = _up_error_deg(tilt, cloud)
+        assert error < 0.3
+        assert np.linalg.norm(total.points(centre[None])[0] - centre) < 0.05  # levelled in place
+
+
+def test_explicit_axes_are_exact_quarter_turns():
+    assert scan_gravity(None, None, UpAxis.Z).is_identity
+    assert np.array_equal(scan_gravity(None, None, UpAxis.Y).rotation.round(12), Y_UP_FILE.T)
+    assert np.array_equal(scan_gravity(None, None, UpAxis.NEG_Y).rotation.round(12), Y_DOWN_FILE.T)
+
+
+def test_turn_to_z_is_a_proper_rotation_taking_up_to_z():
+    rng = np.random.default_rng(0)
+    for up in [*rng.normal(size=(20, 3)), np.array([0, 0, -1.0]), np.array([0, 0, 1.0])]:
+        r = turn_to_z(up)
+        assert np.allclose(r @ (up / np.linalg.norm(up)), [0, 0, 1], atol=1e-9)
+        assert np.allclose(r @ r.T, np.eye(3), atol=1e-9) and np.isclose(np.linalg.det(r), 1.0)
+
+
+def test_too_few_flat_points_means_no_estimate():
+    rng = np.random.default_rng(0)
+    assert estimate_up(rng.normal(size=(100, 3))) is None
+    blob = PointCloud(xyz=rng.normal(size=(3000, 3)).astype(np.float32), rgb=np.zeros((3000, 3), np.float32))
+    assert scan_gravity(blob, None, UpAxis.AUTO).is_identity  # noise has no planes: the file's z is kept
