@@ -1,1 +1,1 @@
-"""Scan preprocessing before voxelization: outlier removal, framing and gravity alignment."""
+"""Before voxelizing: which way is up, where the scan's grid starts and which samples belong on it."""
