@@ -1,17 +1,20 @@
 """Robustness benchmark: a model on clean synthetic test rooms and on each scan perturbation.
 
 Usage: ``python bench/bench_robustness.py [--model DIR] [--rooms 10] [--modality pcd|3dgs|both]
-[--conditions clean,y_up,...] [--up-axis z|y|-y|auto] [--max-new-tokens N]``.
+[--preset v3|v2] [--points N] [--conditions clean,y_up,...] [--up-axis z|y|-y|auto] [--max-repeats N|none]
+[--max-new-tokens N]``.
 
 The first ``--rooms`` rooms of the test split are decoded clean and under every condition of
 ``graphwrit3r.model.evaluation.robustness.conditions`` (0.3 % strays, 50 points under the floor,
 a corridor through each door, one unscanned wall, furniture x0.8 and x1.25, half the points
-dropped, the floor at z = -1.3 m, y-up and y-down files, a held-out style family). Printed per
+dropped, the floor at z = -1.3 m, y-up and y-down files, a 1.5 degree tilt, a held-out style
+family), generated with the ``--preset`` generator settings (``SynthConfig.preset``). Printed per
 condition and modality: F1@0.25 and triplet R@50 with their change against the clean rooms of the
 same run, the median predicted/true furniture size over matched pairs, and for the scaling
 conditions the scale the furniture came back at (1.0: the model writes templates; the true
 scale: it measures). A condition this checkout cannot build is listed as skipped, with why.
-Writes ``bench/results/bench_robustness.json`` (or ``--out``).
+Writes ``bench/results/bench_robustness.json`` (or ``--out``) after every condition, so a long run
+that is stopped keeps what it measured.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ import sys
 from pathlib import Path
 
 import torch
+from pydantic import ValidationError
 
 from graphwrit3r.model import GraphWriter
 from graphwrit3r.model.evaluation.config import ScoreConfig
@@ -49,7 +53,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--modality", choices=["pcd", "3dgs", "both"], default="pcd",
                         help="scans the model sees; 'both' runs pcd, 3dgs and both")
     parser.add_argument("--conditions", default=None, help="comma-separated subset (clean is always run)")
+    parser.add_argument("--preset", default="v3", help="generator preset of the rooms (SynthConfig.preset)")
+    parser.add_argument("--points", type=int, default=None, help="cap points and splats per room (quick runs)")
     parser.add_argument("--up-axis", default=None, help="GenerateOptions.up_axis for every decode")
+    parser.add_argument("--max-repeats", default=None, help="GenerateOptions.max_repeats ('none': never end early)")
     parser.add_argument("--max-new-tokens", type=int, default=None)
     parser.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's)")
     parser.add_argument("--out", type=Path, default=RESULTS)
@@ -80,9 +87,19 @@ def main(argv: list[str] | None = None) -> int:
         print(f"bench_robustness: {exc.args[0]}", file=sys.stderr)
         return 2
     fields = {k: v for k, v in {"up_axis": args.up_axis, "max_new_tokens": args.max_new_tokens}.items() if v is not None}
-    options = GenerateOptions(**fields) if fields else None
+    if args.max_repeats is not None:
+        fields["max_repeats"] = None if args.max_repeats.strip().lower() == "none" else int(args.max_repeats)
+    try:
+        options = GenerateOptions(**fields) if fields else None
+        caps = {} if args.points is None else {
+            "min_points": min(args.points, 20_000), "max_points": args.points,
+            "min_splats": min(args.points, 20_000), "max_splats": args.points,
+        }
+        generator_config = SynthConfig.preset(args.preset, **caps)
+    except (ValidationError, ValueError) as exc:
+        print(f"bench_robustness: {exc}", file=sys.stderr)
+        return 2
     writer = GraphWriter.from_pretrained(args.model)
-    generator_config = SynthConfig()
     score_config = ScoreConfig()
     rooms = benchmark_rooms(args.rooms, generator_config)
     document: dict = {
@@ -90,10 +107,12 @@ def main(argv: list[str] | None = None) -> int:
         "model_dir": None if args.model is None else str(args.model),
         "rooms": args.rooms,
         "split": "test",
+        "preset": args.preset,
         "options": None if options is None else options.model_dump(mode="json", exclude_defaults=True),
         "modalities": {},
         "machine": {"cpu_count": os.cpu_count(), "python": platform.python_version(), "torch_threads": torch.get_num_threads()},
     }
+    args.out.parent.mkdir(parents=True, exist_ok=True)
     for modality in modalities(args.modality):
         results = {}
         for condition in conditions:
@@ -101,12 +120,11 @@ def main(argv: list[str] | None = None) -> int:
                 condition, rooms, modality, writer.generate, generator_config, score_config, options
             )
             print(f"[{modality}] {condition.name}: {results[condition.name].seconds:.1f} s", file=sys.stderr, flush=True)
-        rows = report_rows(results, conditions, score_config)
-        print(f"\n{writer.info.name} {writer.info.version}, {args.rooms} test rooms, {modality}")
-        print(format_rows(rows))
-        document["modalities"][str(modality)] = rows
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(json_ready(document), indent=1), encoding="utf-8")
+            done = [c for c in conditions if c.name in results]
+            document["modalities"][str(modality)] = report_rows(results, done, score_config)
+            args.out.write_text(json.dumps(json_ready(document), indent=1), encoding="utf-8")
+        print(f"\n{writer.info.name} {writer.info.version}, {args.rooms} {args.preset} test rooms, {modality}")
+        print(format_rows(document["modalities"][str(modality)]))
     return 0
 
 

@@ -109,34 +109,32 @@ def regenerated(**fields) -> Perturb:
     return perturb
 
 
-def scan_artifact(function: str, **strength) -> Perturb:
-    """``graphwrit3r.model.synth.scan_artifacts.<function>(scene, rng, **strength)``, when that module exists."""
+def scan_artifact(**strength) -> Perturb:
+    """The room with ``ScanArtifacts(**strength)`` applied (``model/synth/scan_artifacts.py``)."""
 
     def perturb(scene: SyntheticScene, seed: int, config: SynthConfig) -> SyntheticScene:
         try:
-            from graphwrit3r.model.synth import scan_artifacts
+            from graphwrit3r.model.synth.scan_artifacts import ScanArtifacts, apply_artifacts
         except ImportError as exc:
             raise ConditionUnavailable("graphwrit3r.model.synth.scan_artifacts is not in this checkout") from exc
-        apply = getattr(scan_artifacts, function, None)
-        if apply is None:
-            raise ConditionUnavailable(f"scan_artifacts has no {function}()")
-        return apply(scene, np.random.default_rng(seed), **strength)
+        return apply_artifacts(scene, ScanArtifacts(**strength), np.random.default_rng(seed))
 
     return perturb
 
 
 CONDITIONS: tuple[Condition, ...] = (
     Condition("clean", "the test room as generated", keep_clean),
-    Condition("strays", "0.3 % of the points scattered around the room", scan_artifact("add_strays", fraction=0.003)),
-    Condition("under_floor", "50 points under the floor", scan_artifact("add_under_floor", count=50)),
-    Condition("corridor", "a corridor scanned through each door", scan_artifact("add_corridors")),
-    Condition("unscanned_wall", "one wall left unscanned", scan_artifact("remove_walls", count=1)),
+    Condition("strays", "0.3 % of the points scattered around the room", scan_artifact(stray_fraction=0.003)),
+    Condition("under_floor", "50 points under the floor", scan_artifact(under_floor_points=50)),
+    Condition("corridor", "each door open, a corridor scanned through it", scan_artifact(corridor_probability=1.0)),
+    Condition("unscanned_wall", "one wall left unscanned", scan_artifact(unscanned_walls=1)),
     Condition("furniture_x0.8", "every piece of furniture scaled by 0.8", regenerated(furniture_scale=0.8), 0.8),
     Condition("furniture_x1.25", "every piece of furniture scaled by 1.25", regenerated(furniture_scale=1.25), 1.25),
     Condition("half_points", "half the points and splats dropped at random", drop_half),
     Condition("floor_-1.3m", "the room moved so its floor is at z = -1.3 m", floor_at_camera_height),
     Condition("y_up", "the file written with y up", y_up_file),
     Condition("y_down", "the file written with y down (COLMAP)", y_down_file),
+    Condition("tilt_1.5deg", "gravity tilted by 1.5 degrees about the room centre", scan_artifact(tilt_degrees=1.5)),
     Condition("held_out_style", "generator styles the training never draws", regenerated(style_family=HELD_OUT_STYLE)),
 )
 
