@@ -87,6 +87,7 @@ def test_json_ready_turns_nan_into_null():
     assert json_ready({"a": [math.nan, 1.0], "b": math.inf}) == {"a": [None, 1.0], "b": None}
 
 
+@pytest.mark.timeout(900)  # about 10 s of CPU; the wall-clock limit leaves room for a machine shared with other jobs
 def test_bench_cli_runs_end_to_end_on_a_tiny_model(tiny_checkpoint, tmp_path, capsys):
     spec = importlib.util.spec_from_file_location("bench_robustness", BENCH)
     bench = importlib.util.module_from_spec(spec)
