@@ -2,7 +2,7 @@
 
 from .decoder_language import BinnedObject, BinnedRelationship, BinnedSceneGraph, BinRanges
 from .graph import Frame, GraphWarning, ModelInfo, Relationship, ScanInput, SceneGraph, SceneObject, wrap_yaw
-from .options import GenerateOptions, GivenObject, Grounding, RelationPass
+from .options import GenerateOptions, GivenObject, Grounding, RelationPass, UpAxis
 
 __all__ = [
     "BinRanges",
@@ -16,6 +16,7 @@ __all__ = [
     "Grounding",
     "ModelInfo",
     "RelationPass",
+    "UpAxis",
     "Relationship",
     "ScanInput",
     "SceneGraph",
