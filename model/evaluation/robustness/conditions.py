@@ -26,7 +26,7 @@ from graphwrit3r.schemas.graph import SceneGraph, wrap_yaw
 
 FLOOR_LABEL = "floor"
 LOW_FLOOR_Z = -1.3  # a single RGB-D frame: the camera at z = 0, the floor about 1.3 m below it
-HELD_OUT_STYLE = "held_out"
+HELD_OUT_STYLE = "heldout"
 
 # File axes -> canonical axes. A y-up file stores canonical (x, y, z) as (x, z, -y); a
 # y-down (COLMAP/OpenCV camera-style) file as (x, -z, y). Both are proper rotations.
