@@ -360,12 +360,15 @@ def _grounding(scene: PreparedScene, options: GenerateOptions) -> SceneGrounding
     """The scene's grounding (None when off); the given objects of relation-only mode are scored, never dropped."""
     if options.grounding is Grounding.OFF:
         return None
-    return SceneGrounding.from_prepared(
+    grounding = SceneGrounding.from_prepared(
         scene,
         min_evidence=options.min_evidence,
         min_consistency=options.min_consistency,
         drop_objects=options.objects is None,
     )
+    for given in options.objects or []:  # scored up front, so the streamed relationships get their consistency
+        grounding.object(SceneObject(**given.model_dump() | {"yaw": wrap_yaw(given.yaw)}))
+    return grounding
 
 
 def _can_relate(options: GenerateOptions, result: DecodeResult, objects: list) -> bool:

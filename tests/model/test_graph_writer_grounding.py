@@ -75,3 +75,15 @@ def test_a_scan_that_is_no_room_gets_a_warning(tiny_writer):
     graph = tiny_writer.generate(point_cloud=PointCloud(xyz=blob, rgb=rng.random((3000, 3), dtype=np.float32)),
                                  options=GenerateOptions(**LIMITS, seed=0))
     assert "no_room_structure" in [w.code for w in graph.warnings]
+
+
+def test_relation_only_stream_and_graph_agree_on_consistency(tiny_writer):
+    given = [GivenObject(id=1, label="chair", center=(1.0, 1.0, 0.45), size=(0.5, 0.5, 0.9)),
+             GivenObject(id=2, label="floor", center=(2.0, 2.0, 0.0), size=(4, 4, 0.05))]
+    for seed in range(3):
+        options = {"objects": [g.model_dump() for g in given], "max_relationships": 3, "max_new_tokens": 120,
+                   "temperature": 1.0, "seed": seed}
+        events = list(tiny_writer.stream(point_cloud=random_room(2, n=400), options=options))
+        graph = SceneGraph.model_validate(events[-1].data["graph"])
+        streamed = [e.data["relationship"] for e in events if e.type == "relationship"]
+        assert streamed == [r.model_dump(mode="json") for r in graph.relationships]
