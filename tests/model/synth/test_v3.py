@@ -24,8 +24,13 @@ V3_LIGHT = SynthConfig.preset("v3", points_per_m2=100, min_points=4000, max_poin
                               min_splats=4000, max_splats=12000)
 
 
+# graph fields the schema gained after these hashes were taken (all empty on generated scenes)
+LATER_FIELDS = {"objects": {"__all__": {"evidence", "evidence_detail"}}, "relationships": {"__all__": {"consistency"}},
+                "warnings": True}
+
+
 def _scene_hash(s) -> str:
-    h = hashlib.sha256(s.graph.model_dump_json().encode())
+    h = hashlib.sha256(s.graph.model_dump_json(exclude=LATER_FIELDS).encode())
     for a in (s.point_cloud.xyz, s.point_cloud.rgb, s.point_cloud.normals, s.point_object_ids, s.gaussians.xyz,
               s.gaussians.rgb, s.gaussians.opacity, s.gaussians.scale, s.gaussians.quat, s.splat_object_ids):
         h.update(np.ascontiguousarray(a).tobytes())
