@@ -6,7 +6,7 @@ import struct
 
 import networkx as nx
 
-from graphwrit3r.schemas.convert import to_3dssg
+from graphwrit3r.schemas.convert import EXTRA_KEY, to_3dssg
 from graphwrit3r.schemas.export import to_glb, to_graphml
 from graphwrit3r.schemas.graph import Relationship, SceneGraph, SceneObject
 
@@ -55,12 +55,12 @@ def _find(doc, key):
 def test_glb_extras_carry_evidence_and_consistency():
     doc = _glb_json(to_glb(_grounded()))
     objects = {o["id"]: o for o in _find(doc, "evidence") if "label" in o}
-    assert objects[0]["evidence"] == 0.97 and objects[2]["evidence"] is None
+    assert objects[0]["evidence"] == 0.97 and 2 not in objects  # unscored fields are left out, not null
     edges = [r for r in _find(doc, "consistency") if "predicate" in r]
-    assert sorted((r["predicate"], r["consistency"]) for r in edges) == [("same as", None), ("standing on", 0.88)]
+    assert {(r["predicate"], r["consistency"]) for r in edges} == {("standing on", 0.88)}
 
 
 def test_3dssg_objects_carry_evidence_as_an_extra_field():
     doc = to_3dssg(_grounded(), scan_id="s")
     by_id = {o["id"]: o for o in doc["objects"]["scans"][0]["objects"]}
-    assert by_id["1"]["evidence"] == 0.41 and "evidence" not in by_id["2"]
+    assert by_id["1"][EXTRA_KEY]["evidence"] == 0.41 and "evidence" not in by_id["2"].get(EXTRA_KEY, {})

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import io
+import zipfile
+
 import orjson
 import pytest
 
@@ -121,7 +124,8 @@ def test_import_then_export_and_delete(server, api):
         listing = client.get("/v1/scene-graphs", params={"limit": 1}).json()
         assert listing["items"][0]["id"] == graph_id and listing["items"][0]["source"] == "import"
         ssg = client.get(f"/v1/scene-graphs/{graph_id}", params={"format": "3dssg"})
-        assert ssg.status_code == 200 and isinstance(ssg.json(), dict)
+        assert ssg.status_code == 200
+        assert sorted(zipfile.ZipFile(io.BytesIO(ssg.content)).namelist()) == ["objects.json", "relationships.json"]
         spark = client.get(f"/v1/scene-graphs/{graph_id}", params={"format": "spark-dsg"})
         assert spark.status_code == 200 and isinstance(spark.json(), dict)
         graphml = client.get(f"/v1/scene-graphs/{graph_id}", params={"format": "graphml"})

@@ -17,7 +17,8 @@ OPERATION_IDS = {
     ("get", "/healthz"): "healthz", ("get", "/readyz"): "readyz", ("get", "/metrics"): "metrics",
     ("post", "/v1/scene-graphs"): "createSceneGraph", ("get", "/v1/scene-graphs"): "listSceneGraphs",
     ("post", "/v1/scene-graphs/import"): "importSceneGraph", ("get", "/v1/scene-graphs/{graph_id}"): "getSceneGraph",
-    ("delete", "/v1/scene-graphs/{graph_id}"): "deleteSceneGraph", ("get", "/v1/jobs/{job_id}"): "getJob",
+    ("delete", "/v1/scene-graphs/{graph_id}"): "deleteSceneGraph",
+    ("get", "/v1/scene-graphs/{graph_id}/preview"): "getPreview", ("get", "/v1/jobs/{job_id}"): "getJob",
     ("delete", "/v1/jobs/{job_id}"): "cancelJob", ("get", "/v1/jobs/{job_id}/events"): "jobEvents",
     ("post", "/v1/scene-graphs/{graph_id}/query"): "queryGraph", ("post", "/v1/search"): "searchGraphs",
 }

@@ -95,7 +95,8 @@ def test_queued_jobs_are_batched_through_generate_batch(api, scans, tmp_path):
                  if line.startswith("event: ")]
         assert kinds[-4:] == ["object", "object", "relationship", "graph"]
         metrics = c.get("/metrics").text
-        assert "graphwrit3r_batch_size_count 1.0" in metrics
+        # the first job alone and the three together: every batch is observed, size 1 included
+        assert "graphwrit3r_batch_size_count 2.0" in metrics and "graphwrit3r_batch_size_sum 4.0" in metrics
 
 
 def test_cancel_and_timeout_stop_a_running_batch_within_two_seconds(api, scans, tmp_path):

@@ -21,7 +21,9 @@ from graphwrit3r.schemas import GenerateOptions, Relationship, SceneGraph, Scene
 from .conftest import STATIC_DIR
 
 SCREENSHOT_ENV = "GRAPHWRIT3R_SCREENSHOT_DIR"
-OPTIONS = GenerateOptions(max_objects=4, max_relationships=4, max_new_tokens=400, temperature=1.0, seed=0)
+# a random model's boxes have no scan under them: keep them all (no evidence filter)
+OPTIONS = GenerateOptions(max_objects=4, max_relationships=4, max_new_tokens=400, temperature=1.0, seed=0,
+                          min_evidence=None)
 
 
 @pytest.fixture(scope="module")

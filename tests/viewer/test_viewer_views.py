@@ -3,7 +3,9 @@ tidy labels, every export downloading, the API key sent, a phone-width layout, k
 
 from __future__ import annotations
 
+import io
 import json
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -14,12 +16,13 @@ from graphwrit3r.schemas import GenerateOptions, SceneGraph, SceneObject
 
 from .test_viewer_browser import CANVAS_STATS_JS, viewer_url  # noqa: F401  (a fixture)
 
-OPTIONS = GenerateOptions(max_objects=3, max_relationships=2, max_new_tokens=200, seed=0)
+OPTIONS = GenerateOptions(max_objects=3, max_relationships=2, max_new_tokens=200, seed=0, min_evidence=None)
 EXPORT_CHECKS = {
     "json": lambda data: SceneGraph.model_validate_json(data),
     "glb": lambda data: data[:4] == b"glTF" or pytest.fail("not a GLB"),
     "graphml": lambda data: data.startswith(b"<?xml") or pytest.fail("not GraphML"),
-    "3dssg": lambda data: json.loads(data),
+    "3dssg": lambda data: {json.loads(zipfile.ZipFile(io.BytesIO(data)).read(name)) and name
+                           for name in ("objects.json", "relationships.json")},
     "spark-dsg": lambda data: json.loads(data),
 }
 
