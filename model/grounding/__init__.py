@@ -1,0 +1,1 @@
+"""Grounding: what the scan itself says about each decoded object and relationship."""
