@@ -1,7 +1,17 @@
 """The one source of truth for the scene-graph format."""
 
 from .decoder_language import BinnedObject, BinnedRelationship, BinnedSceneGraph, BinRanges
-from .graph import Frame, GraphWarning, ModelInfo, Relationship, ScanInput, SceneGraph, SceneObject, wrap_yaw
+from .graph import (
+    Frame,
+    GraphWarning,
+    ModelInfo,
+    Relationship,
+    Room,
+    ScanInput,
+    SceneGraph,
+    SceneObject,
+    wrap_yaw,
+)
 from .options import GenerateOptions, GivenObject, Grounding, RelationPass, UpAxis
 
 __all__ = [
@@ -18,6 +28,7 @@ __all__ = [
     "RelationPass",
     "UpAxis",
     "Relationship",
+    "Room",
     "ScanInput",
     "SceneGraph",
     "SceneObject",

@@ -129,6 +129,32 @@ class GraphWarning(_Strict):
     message: str = Field(min_length=1, max_length=500)
 
 
+# --- rooms layer (issue 30: scans larger than one room are partitioned, decoded per room, merged) ---
+ROOM_MAX_VERTICES = 256
+MAX_ROOMS = 256
+Point2 = tuple[Finite, Finite]
+
+
+class Room(_Strict):
+    """One room (or region) of a partitioned scan: its floor outline and the objects inside it."""
+
+    id: int = Field(ge=0, le=MAX_ID, description="Unique among the rooms; a separate id space from the objects.")
+    label: str = Field(default="room", min_length=1, max_length=LABEL_MAX_CHARS, description="e.g. room, corridor, tile.")
+    polygon: list[Point2] = Field(
+        min_length=3, max_length=ROOM_MAX_VERTICES,
+        description="Floor outline [[x, y], ...] in metres in the graph frame, counter-clockwise.",
+    )
+    objects: list[int] = Field(
+        default_factory=list, description="Ids of the objects inside this room (the room -> object containment layer)."
+    )
+
+    _label_ok = field_validator("label")(_encodable)
+
+
+def _no_rooms(value: list) -> bool:
+    return not value
+
+
 def _new_id() -> str:
     return uuid.uuid4().hex
 
@@ -149,6 +175,12 @@ class SceneGraph(_Strict):
     relationships: list[Relationship] = Field(default_factory=list)
     timings_ms: dict[str, Finite] = Field(default_factory=dict)
     warnings: list[GraphWarning] = Field(default_factory=list, max_length=100)
+    rooms: list[Room] = Field(
+        default_factory=list,
+        max_length=MAX_ROOMS,
+        exclude_if=_no_rooms,  # single-room graphs serialise as before
+        description="Rooms of a partitioned scan (optional layer above the objects); empty for one-room scans.",
+    )
 
     @model_validator(mode="after")
     def _ids_consistent(self) -> SceneGraph:
@@ -160,6 +192,12 @@ class SceneGraph(_Strict):
             for end in (rel.subject, rel.object):
                 if end not in known:
                     raise ValueError(f"relationship names object {end}, which is not in the graph")
+        room_ids = [room.id for room in self.rooms]
+        if len(set(room_ids)) != len(room_ids):
+            raise ValueError("room ids must be unique")
+        for room in self.rooms:
+            if missing := set(room.objects) - known:
+                raise ValueError(f"room {room.id} names objects {sorted(missing)[:5]}, which are not in the graph")
         return self
 
     def object_by_id(self) -> dict[int, SceneObject]:

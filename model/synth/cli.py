@@ -12,6 +12,7 @@ from pathlib import Path
 from graphwrit3r.cli_output import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_USAGE, report
 from graphwrit3r.model.io.ply_write import write_gaussians_ply, write_point_cloud_ply
 
+from .apartment import MAX_ROOMS, MIN_ROOMS, SyntheticApartment, generate_apartment
 from .config import GENERATOR_PRESETS, SynthConfig
 from .scene import SyntheticScene, generate_scene
 from .splits import SPLIT_SIZE, SPLITS, scene_seed
@@ -23,7 +24,7 @@ def scene_paths(out: Path, name: str) -> dict[str, Path]:
     return {"point_cloud": out / f"{name}.ply", "gaussians": out / f"{name}.3dgs.ply", "graph": out / f"{name}.graph.json"}
 
 
-def write_scene(scene: SyntheticScene, out: Path) -> dict[str, Path]:
+def write_scene(scene: SyntheticScene | SyntheticApartment, out: Path) -> dict[str, Path]:
     """Write one scene's three files into ``out``; returns their paths."""
     paths = scene_paths(out, scene.name)
     if scene.point_cloud is not None:
@@ -40,8 +41,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, required=True, help="output directory (created if missing)")
     parser.add_argument("--start", type=int, default=0, help="index of the first scene within the split")
     parser.add_argument("--quiet", action="store_true", help="do not print one line per scene")
-    parser.add_argument("--preset", choices=sorted(GENERATOR_PRESETS), default="v2",
-                        help="generator preset (v2: the default scenes; v3: model/synth/README.md)")
+    parser.add_argument("--preset", choices=sorted(GENERATOR_PRESETS), default=None,
+                        help="generator preset (v2: the default scenes, v3 for apartments; v3: model/synth/README.md)")
+    parser.add_argument("--layout", choices=("room", "apartment"), default="room",
+                        help="room: one room per scene; apartment: 2-8 rooms (--preset v3 rooms) along a corridor")
+    parser.add_argument("--rooms", type=int, default=None, help="rooms per apartment (2..8; drawn per seed when left out)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -54,7 +58,9 @@ def run(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         return report("synth", "output_unwritable", f"cannot create {out}: {exc}", EXIT_BAD_INPUT)
-    config = SynthConfig.preset(args.preset)
+    config = SynthConfig.preset(args.preset or ("v3" if args.layout == "apartment" else "v2"))
+    if args.layout == "apartment":
+        return _run_apartments(args, out, config)
     for index in range(args.start, args.start + args.count):
         scene = generate_scene(scene_seed(args.split, index), config)
         try:
@@ -64,4 +70,21 @@ def run(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(f"{scene.name}: {len(scene.graph.objects)} objects, {len(scene.graph.relationships)} relationships, "
                   f"{len(scene.point_cloud or ())} points, {len(scene.gaussians or ())} splats")
+    return 0
+
+
+def _run_apartments(args: argparse.Namespace, out: Path, config: SynthConfig) -> int:
+    """Apartments share the scenes' file layout; the graph also holds the ground-truth ``rooms`` layer."""
+    if args.rooms is not None and not MIN_ROOMS <= args.rooms <= MAX_ROOMS:
+        return report("synth", "invalid_argument", f"--rooms must be in {MIN_ROOMS}..{MAX_ROOMS}", EXIT_USAGE)
+    for index in range(args.start, args.start + args.count):
+        apartment = generate_apartment(scene_seed(args.split, index), args.rooms, config)
+        try:
+            write_scene(apartment, out)
+        except OSError as exc:
+            return report("synth", "output_unwritable", f"cannot write {apartment.name}: {exc}", EXIT_FAILED)
+        if not args.quiet:
+            print(f"{apartment.name}: {len(apartment.graph.rooms)} rooms ({apartment.area_m2:.0f} m2), "
+                  f"{len(apartment.graph.objects)} objects, {len(apartment.point_cloud or ())} points, "
+                  f"{len(apartment.gaussians or ())} splats")
     return 0
