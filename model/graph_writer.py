@@ -26,6 +26,7 @@ from graphwrit3r.model.language import (
 from graphwrit3r.model.network import GraphWriterModel
 from graphwrit3r.model.preprocess.gravity import scan_gravity
 from graphwrit3r.model.prompt import PromptBuilder
+from graphwrit3r.model.tiling.writer import TilingLimits, stream_partitioned, wants_partition
 from graphwrit3r.model.tokenizer import bin_token_ids
 from graphwrit3r.schemas import (
     BinnedObject,
@@ -41,6 +42,7 @@ from graphwrit3r.schemas import (
     UpAxis,
     wrap_yaw,
 )
+from graphwrit3r.schemas.options import Partition
 
 
 def scan_inputs(point_cloud: PointCloud | None, gaussians: GaussianSplat | None) -> list[ScanInput]:
@@ -75,6 +77,7 @@ class GraphWriter:
         )
         self.prompt = PromptBuilder(tokenizer, self.config.prompt)
         self.warmed_up = False
+        self.tiling = TilingLimits()  # scans larger than one room (model/tiling); the server sets its limits
 
     # --- loading -----------------------------------------------------------------------------
 
@@ -138,6 +141,9 @@ class GraphWriter:
         """Decode several scenes together; yields events tagged with the scene index, ending with "graph" events."""
         started = time.perf_counter()
         options = [self._with_trained_vocabulary(GenerateOptions.model_validate(r.get("options") or {})) for r in requests]
+        if any(wants_partition(r, o, self.tiling) for r, o in zip(requests, options, strict=True)):
+            yield from self._stream_partitioned(requests, options, should_stop)
+            return
         for i in range(len(requests)):
             yield DecodeEvent("stage", {"stage": "voxelize"}, i)
         prepared = [
@@ -202,6 +208,20 @@ class GraphWriter:
                 graph.frame = Frame(to_input=prepared[i].gravity.inverse().matrix())
             data = {"graph": graph.model_dump(mode="json"), "tokens": results[i].tokens, "text": results[i].text}
             yield DecodeEvent("graph", data, i)
+
+    def _stream_partitioned(
+        self, requests: Sequence[dict], options: list[GenerateOptions], should_stop: Callable[[], bool] | None
+    ) -> Iterator[DecodeEvent]:
+        """A batch holding a scan larger than one room: each such scan is partitioned and its regions
+        decoded together (``model/tiling/writer.py``); the others are decoded one by one as usual."""
+        for i, (request, opt) in enumerate(zip(requests, options, strict=True)):
+            if wants_partition(request, opt, self.tiling):
+                yield from stream_partitioned(self, request, opt, self.tiling, should_stop, scene=i)
+                continue
+            single = dict(request) | {"options": opt.model_copy(update={"partition": Partition.OFF})}
+            for event in self.stream_batch([single], should_stop=should_stop):
+                event.scene = i
+                yield event
 
     def _with_trained_vocabulary(self, options: GenerateOptions) -> GenerateOptions:
         """``options`` restricted to the model's trained words unless they name their own or ask for open text.

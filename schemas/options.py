@@ -40,6 +40,15 @@ class UpAxis(StrEnum):
     AUTO = "auto"
 
 
+class Partition(StrEnum):
+    """Whether a scan is split into rooms before decoding (see ``GenerateOptions.partition``)."""
+
+    AUTO = "auto"
+    OFF = "off"
+    ROOMS = "rooms"
+    TILES = "tiles"
+
+
 class GivenObject(BaseModel):
     """An object supplied by the caller for relation-only decoding (the paper's dagger variant)."""
 
@@ -147,6 +156,16 @@ class GenerateOptions(BaseModel):
         ge=0.0,
         le=1.0,
         description="Drop relationships whose consistency is below this; null (the default) keeps them all.",
+    )
+    partition: Partition = Field(
+        default=Partition.AUTO,
+        description=(
+            "Scans larger than one room (apartments, whole floors): rooms splits the scan at its walls and"
+            " door openings (overlapping fixed tiles where it shows no walls), decodes each region as a room"
+            " and merges the graphs, which then hold a rooms layer; tiles uses fixed tiles; off decodes the"
+            " scan as one room; auto partitions scans wider than the server's room window. Ignored in"
+            " relation-only mode. See docs/apartments.md."
+        ),
     )
     temperature: float = Field(default=0.0, ge=0.0, le=5.0, description="0 means greedy.")
     top_p: float = Field(default=1.0, gt=0.0, le=1.0)

@@ -50,6 +50,8 @@ def _bring_up_model(state: ServerState, model: SceneGraphModel | None, loader: M
         if model is None:
             model = loader(state.settings)
         state.model_info = model.info
+        if hasattr(model, "tiling"):  # GraphWriter: the partitioned path's limits come from the settings
+            model.tiling = state.settings.tiling_limits()
         if state.settings.warmup:
             model.warmup()
         assert state.jobs is not None

@@ -393,8 +393,10 @@ class JobService:
                 if stage == "decode":
                     decode_started = now
                 job.stage = stage
+                rooms = {k: int(data[k]) for k in ("rooms_done", "rooms") if k in data}  # partitioned scans
+                job.progress.update(rooms)
                 self.storage.put_job(job)
-                self.events.publish(job.id, JobEventType.STAGE, {"stage": stage})
+                self.events.publish(job.id, JobEventType.STAGE, {"stage": stage} | rooms)
             elif kind == "progress":
                 tokens = int(data.get("tokens", tokens))
                 job.progress["tokens"] = tokens

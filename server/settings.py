@@ -65,8 +65,20 @@ class ServerSettings(BaseSettings):
     )
     event_history: int = Field(default=10000, ge=1, description="SSE events kept per live job.")
     gzip_min_bytes: int = Field(default=1024, ge=0, description="Answers this big or bigger are gzipped on request.")
+    # scans larger than one room (issue 30, model/tiling): partitioned, decoded per room, merged
+    room_window_m: float = Field(default=14.0, gt=0, description="partition=auto splits scans wider than this (m).")
+    max_floor_area_m2: float = Field(default=2500.0, gt=0, description="Partitioned scans beyond this plan area: 422.")
+    max_rooms: int = Field(default=32, ge=1, le=256, description="Partitions into more regions than this: 422.")
+    rooms_per_batch: int = Field(default=4, ge=1, le=64, description="Regions of one scan decoded together.")
     log_level: str = "INFO"
     warmup: bool = True
+
+    def tiling_limits(self):
+        """The partitioned path's limits, for the writer and the upload check."""
+        from graphwrit3r.model.tiling.writer import TilingLimits
+
+        return TilingLimits(room_window_m=self.room_window_m, max_area_m2=self.max_floor_area_m2,
+                            max_regions=self.max_rooms, batch_regions=self.rooms_per_batch)
 
     @field_validator("log_level")
     @classmethod

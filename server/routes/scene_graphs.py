@@ -10,6 +10,7 @@ from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 
 from graphwrit3r.model.io.types import ScanFormatError
+from graphwrit3r.model.tiling.writer import check_floor_area
 from graphwrit3r.schemas.api import ErrorInfo, JobAccepted, JobStatus, SceneGraphImported, SceneGraphPage
 from graphwrit3r.schemas.graph import SceneGraph
 from graphwrit3r.schemas.options import GenerateOptions
@@ -115,6 +116,7 @@ async def create_scene_graph(
         jobs.check_accepting()
         try:
             prepared = await run_in_threadpool(jobs.read, upload.files)
+            check_floor_area(prepared.point_cloud, prepared.gaussians, options, settings.tiling_limits())
         except ScanFormatError as exc:
             raise scan_error_to_api(exc) from None
         jobs.submit(job_id, upload.files, options, prepared)
