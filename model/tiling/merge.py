@@ -5,7 +5,8 @@ Why each step:
 * **ownership**: a region's crop reaches past its footprint (to hold its walls), so it also sees
   a strip of its neighbours through their openings; an object whose centre lies in another
   region's footprint belongs to that region, which decoded it from its whole extent, and the
-  partial copy is left out;
+  partial copy is left out (not walls, doors and windows: they stand on the borders, a door in
+  its opening, so both sides decode them);
 * **fusion**: objects that lie on no footprint (walls, doors in them) or in the overlap of two
   tiles are decoded by both sides; same-label boxes overlapping by more than ``merge_iou`` are
   one object, fused by the writer's own rules (:class:`~graphwrit3r.model.duplicates.DuplicateMerger`:
@@ -34,6 +35,7 @@ from graphwrit3r.schemas.graph import Relationship, Room, SceneGraph, SceneObjec
 from .partition import Partition
 
 SET_INTO_WALL = frozenset({"door", "window"})
+BORDER_LABELS = frozenset({"wall"}) | SET_INTO_WALL  # they stand on region borders: fused, never dropped
 CLOSE_BY_M = 0.5
 MAX_CROSS_EDGES_PER_OBJECT = 3
 
@@ -68,10 +70,10 @@ def merge_regions(
             continue
         home = partition.region_of(np.array([o.center[:2] for o in graph.objects]))
         for obj, h in zip(graph.objects, home, strict=True):
-            if h >= 0 and h != k:
+            if h >= 0 and h != k and obj.label not in BORDER_LABELS:
                 dropped += 1
                 continue
-            candidates.append((0 if h == k else 1, k, obj.id, obj))
+            candidates.append((0 if h == k and obj.label not in BORDER_LABELS else 1, k, obj.id, obj))
     candidates.sort(key=lambda c: c[0])  # stable: each region's own objects first, in decode order
     merger = DuplicateMerger(merge_iou)
     provisional: dict[tuple[int, int], int] = {}
