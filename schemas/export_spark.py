@@ -12,6 +12,12 @@ two objects share one edge whose ``metadata["relationships"]`` lists them with t
 ``weight`` is the highest confidence among them (``weighted`` when any has one). The graph metadata
 holds the scene id, model, frame and creation time. Coordinates stay z-up metres, as in Spark-DSG.
 
+A graph with a ``rooms`` layer (a partitioned scan) also fills Spark-DSG's ``ROOMS`` layer: one node
+``R(<room id>)`` per room with :class:`spark_dsg.RoomNodeAttributes` (``name`` = label, ``position`` =
+the outline's centroid at floor height, ``bounding_box`` = the outline's axis-aligned bounds, and
+``metadata`` = the room's schema fields, polygon included), and an interlayer edge room -> object
+for each object it contains (Spark-DSG's parent/child containment, as Hydra builds it).
+
 ``spark_dsg`` is an optional dependency (``pip install graphwrit3r[spark]``): it pulls in pandas,
 matplotlib and seaborn, which a server does not otherwise need.
 """
@@ -30,6 +36,7 @@ from .graph import SceneGraph
 from .vocab import object_classes_3dssg
 
 OBJECT_CATEGORY = "O"
+ROOM_CATEGORY = "R"
 SPARK_DSG_MEDIA_TYPE = "application/json"
 
 
@@ -59,7 +66,7 @@ def _yaw_rotation(yaw: float) -> np.ndarray:
 
 
 def build_spark_dsg(graph: SceneGraph) -> Any:
-    """The graph as a ``spark_dsg.DynamicSceneGraph`` (object layer only)."""
+    """The graph as a ``spark_dsg.DynamicSceneGraph`` (objects, and rooms when the graph has them)."""
     from .export import label_color  # GLB and Spark-DSG share one colour per label
 
     dsg = _spark()
@@ -90,6 +97,7 @@ def build_spark_dsg(graph: SceneGraph) -> Any:
         first = rels[0]
         scene.insert_edge(dsg.NodeSymbol(OBJECT_CATEGORY, first["subject"]),
                           dsg.NodeSymbol(OBJECT_CATEGORY, first["object"]), edge)
+    _add_rooms(dsg, scene, graph)
     scene.metadata.set({
         "scene_id": graph.id,
         "created_at": graph.created_at.isoformat(),
@@ -97,6 +105,26 @@ def build_spark_dsg(graph: SceneGraph) -> Any:
         "frame": graph.frame.model_dump(mode="json"),
     })
     return scene
+
+
+def _add_rooms(dsg: Any, scene: Any, graph: SceneGraph) -> None:
+    """The ROOMS layer and its room -> object containment edges (nothing for a one-room graph)."""
+    z = [o.center[2] - o.size[2] / 2 for o in graph.objects]
+    floor = float(min(z)) if z else 0.0
+    for room in graph.rooms:
+        poly = np.asarray(room.polygon, dtype=np.float64)
+        lo, hi = poly.min(axis=0), poly.max(axis=0)
+        attrs = dsg.RoomNodeAttributes()
+        attrs.name = room.label
+        attrs.position = np.array([*poly.mean(axis=0), floor], dtype=np.float64)
+        centre = np.array([*((lo + hi) / 2), floor], dtype=np.float32)
+        size = np.array([*np.maximum(hi - lo, 1e-3), 1e-3], dtype=np.float32)
+        attrs.bounding_box = dsg.BoundingBox(dsg.BoundingBoxType.AABB, size, centre, np.eye(3, dtype=np.float32))
+        attrs.metadata.set(room.model_dump(mode="json"))
+        symbol = dsg.NodeSymbol(ROOM_CATEGORY, room.id)
+        scene.add_node(dsg.DsgLayers.ROOMS, symbol, attrs)
+        for obj_id in room.objects:
+            scene.insert_edge(symbol, dsg.NodeSymbol(OBJECT_CATEGORY, obj_id))
 
 
 def to_spark_dsg_json(graph: SceneGraph) -> bytes:

@@ -79,3 +79,26 @@ def test_spark_dsg_edges_carry_every_relationship_with_its_direction(tmp_path):
 def test_empty_graph_loads_as_an_empty_scene(tmp_path):
     loaded = _load(tmp_path, SceneGraph(id="empty"))
     assert loaded.num_nodes() == 0 and loaded.num_edges() == 0
+
+
+def test_spark_dsg_rooms_layer_holds_the_rooms_and_their_objects(tmp_path):
+    from graphwrit3r.schemas import Room
+
+    graph = _graph().model_copy(update={"rooms": [
+        Room(id=0, label="bedroom", polygon=[(0, 0), (4, 0), (4, 5), (0, 5)], objects=[3, 7]),
+        Room(id=1, label="corridor", polygon=[(-3, 0), (0, 0), (0, 1.5), (-3, 1.5)], objects=[2**40]),
+    ]})
+    loaded = _load(tmp_path, graph)
+    rooms = {node.id.category_id: node for node in loaded.get_layer(spark_dsg.DsgLayers.ROOMS).nodes}
+    assert sorted(rooms) == [0, 1] and loaded.num_nodes() == 5
+    bedroom = rooms[0]
+    assert bedroom.id.category == "R" and bedroom.attributes.name == "bedroom"
+    assert np.allclose(bedroom.attributes.position[:2], (2.0, 2.5))
+    assert bedroom.attributes.metadata.get()["polygon"] == [[0, 0], [4, 0], [4, 5], [0, 5]]
+    children = {room: sorted(spark_dsg.NodeSymbol(c).category_id for c in node.children()) for room, node in rooms.items()}
+    assert children == {0: [3, 7], 1: [2**40]}
+    for obj in graph.objects:
+        parent = loaded.get_node(spark_dsg.NodeSymbol("O", obj.id)).get_parent()
+        assert parent is not None and spark_dsg.NodeSymbol(parent).category == "R"
+    plain = _load(tmp_path, _graph())  # without rooms: an empty rooms layer
+    assert plain.num_nodes() == 3 and not list(plain.get_layer(spark_dsg.DsgLayers.ROOMS).nodes)
