@@ -51,6 +51,8 @@ def main() -> None:
     parser.add_argument("--rooms", type=int, default=5)
     parser.add_argument("--start", type=int, default=0)
     parser.add_argument("--model", type=Path, default=None, help="checkpoint dir (default: the bundled model)")
+    parser.add_argument("--relationships", type=int, default=0,
+                        help="max_relationships (0 by default: F1 scores objects, and the relationships pass doubles the time)")
     args = parser.parse_args()
     writer = GraphWriter.from_pretrained(args.model, device="cpu")
     margin = PartitionConfig().crop_margin_m
@@ -60,10 +62,11 @@ def main() -> None:
         gt = apt.graph
         cloud = apt.point_cloud
         started = time.perf_counter()
-        tiled = writer.generate(point_cloud=cloud, options={"partition": "rooms"})
+        options = {"max_relationships": args.relationships}
+        tiled = writer.generate(point_cloud=cloud, options=options | {"partition": "rooms"})
         t_tiled = time.perf_counter() - started
         started = time.perf_counter()
-        crops = writer.generate_batch([{"point_cloud": gt_crop(cloud, r.polygon, margin), "options": {"partition": "off"}}
+        crops = writer.generate_batch([{"point_cloud": gt_crop(cloud, r.polygon, margin), "options": options | {"partition": "off"}}
                                        for r in gt.rooms])
         pooled, offset = [], 0
         for g in crops:
