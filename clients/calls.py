@@ -40,7 +40,7 @@ M = TypeVar("M", bound=BaseModel)
 # ``?format=`` values of GET /v1/scene-graphs/{id}; "json" means our own schema (no parameter).
 EXPORT_FORMATS: tuple[str, ...] = ("json", "3dssg", "spark-dsg", "graphml", "glb")
 EXPORT_SUFFIXES: dict[str, str] = {
-    "json": ".json", "3dssg": ".3dssg.json", "spark-dsg": ".sparkdsg.json", "graphml": ".graphml", "glb": ".glb",
+    "json": ".json", "3dssg": ".3dssg.zip", "spark-dsg": ".sparkdsg.json", "graphml": ".graphml", "glb": ".glb",
 }
 ERROR_TEXT_CHARS = 500
 

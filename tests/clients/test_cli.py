@@ -23,6 +23,7 @@ from graphwrit3r.clients.config import DEFAULT_SERVER_URL, SERVER_ENV, default_s
 from graphwrit3r.clients.local_server import LocalServer, free_port
 from graphwrit3r.clients.remote_infer import run_remote
 from graphwrit3r.schemas import SceneGraph
+from graphwrit3r.schemas.convert import from_3dssg
 from graphwrit3r.schemas.export import glb_node_name
 from graphwrit3r.schemas.query import QueryResult
 
@@ -65,6 +66,20 @@ def test_export_command_to_files(server: LocalServer, stored_graph: SceneGraph, 
     assert SceneGraph.model_validate_json(out.read_text()) == stored_graph
     assert not list(tmp_path.glob("*.part"))
     assert main(["export", "missing", "--format", "graphml", "--server", server.url, "-o", str(out)]) == EXIT_NOT_FOUND
+
+
+def test_export_3dssg_unpacks_the_benchmark_files_into_a_folder(server: LocalServer, stored_graph: SceneGraph,
+                                                              tmp_path: Path) -> None:
+    folder = tmp_path / "scan"
+    assert main(["export", stored_graph.id, "-f", "3dssg", "--server", server.url, "-o", f"{folder}/"]) == 0
+    assert sorted(p.name for p in folder.iterdir()) == ["objects.json", "relationships.json"]
+    back = from_3dssg(json.loads((folder / "objects.json").read_text()),
+                      json.loads((folder / "relationships.json").read_text()))
+    assert [o.label for o in back.objects] == [o.label for o in stored_graph.objects]
+    assert len(back.relationships) == len(stored_graph.relationships)
+    zipped = tmp_path / "scan.3dssg.zip"
+    assert main(["export", stored_graph.id, "-f", "3dssg", "--server", server.url, "-o", str(zipped)]) == 0
+    assert zipped.read_bytes().startswith(b"PK")
 
 
 def test_export_dot_names_the_file_after_the_graph(server: LocalServer, stored_graph: SceneGraph, tmp_path: Path,
