@@ -180,3 +180,23 @@ def test_open_a_stored_graph_by_hash_and_click_a_label(browser, server: LocalSer
     assert sorted(rows) == ["chair #2 close by table #1", "chair #2 standing on floor #0"]
     assert page.locator('#labels .label.selected[data-id="2"]').count() == 1
     page.close()
+
+
+def test_weakly_grounded_objects_are_faded_and_marked(browser, server: LocalServer, viewer_url: str) -> None:
+    graph = SceneGraph(objects=[
+        SceneObject(id=0, label="table", center=(1.6, 1.4, 0.375), size=(1.2, 0.8, 0.75), yaw=0.0, evidence=0.9),
+        SceneObject(id=1, label="lamp", center=(1.6, 1.4, 1.0), size=(0.3, 0.3, 0.5), yaw=0.0, evidence=0.15),
+        SceneObject(id=2, label="chair", center=(2.8, 1.3, 0.45), size=(0.5, 0.5, 0.9), yaw=0.0),  # not scored
+    ])
+    with GraphWriterClient(server.url) as client:
+        graph_id = client.import_graph(graph).id
+    page = browser.new_page(viewport={"width": 1200, "height": 800})
+    page.goto(f"{viewer_url}#graph={graph_id}")
+    page.wait_for_function("() => window.graphwrit3rViewer.state.phase === 'done'", timeout=30_000)
+    weak = page.locator("#labels .label.weak")
+    assert weak.count() == 1 and weak.get_attribute("data-id") == "1"
+    assert weak.get_attribute("title") == "evidence 0.15 (weak)" and weak.inner_text().endswith("?")
+    assert page.locator('#labels .label[data-id="0"]').get_attribute("title") == "evidence 0.90"
+    assert page.locator('#labels .label[data-id="2"]').get_attribute("title") == ""
+    assert page.locator("li.object-item.weak").count() == 1
+    page.close()

@@ -1,5 +1,7 @@
 // The side panel: status line, object list, the selected object's relationships, query hits.
 
+import { evidenceTitle, isWeak } from "./evidence.js";
+
 function el(tag, className, text) {
   const node = document.createElement(tag);
   if (className) node.className = className;
@@ -47,6 +49,8 @@ export class Panel {
     item.dataset.id = String(obj.id);
     const [x, y, z] = obj.center.map((v) => v.toFixed(2));
     item.append(el("span", "name", `${obj.label} #${obj.id}`), el("span", "where", `(${x}, ${y}, ${z})`));
+    item.title = evidenceTitle(obj);
+    item.classList.toggle("weak", isWeak(obj));
     item.tabIndex = 0; // keyboard: Tab to a row, Enter or Space selects it
     item.addEventListener("click", () => this.onSelect(obj.id));
     item.addEventListener("keydown", (e) => {

@@ -4,6 +4,7 @@
 
 import * as THREE from "three";
 import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
+import { evidenceTitle, isWeak } from "./evidence.js";
 
 const EDGE_COLOR = new THREE.Color(0x8a94a6);
 const EDGE_SELECTED = new THREE.Color(0xffd166);
@@ -166,7 +167,9 @@ export class SceneView {
     const label = document.createElement("div");
     label.className = "label";
     label.dataset.id = String(obj.id);
-    label.textContent = `${obj.label} #${obj.id}`;
+    label.textContent = `${obj.label} #${obj.id}${isWeak(obj) ? " ?" : ""}`;
+    label.title = evidenceTitle(obj);
+    label.classList.toggle("weak", isWeak(obj));
     label.style.borderColor = `#${color.getHexString()}`;
     label.addEventListener("click", () => this.onPick(obj.id));
     this.labelLayer.appendChild(label);
@@ -256,10 +259,11 @@ export class SceneView {
       const matched = this.matches ? this.matches.has(id) : false;
       const dimmed = this.matches ? !matched : false;
       const chosen = id === this.selected;
+      const faded = dimmed || (isWeak(entry.obj) && !chosen && !matched);
       entry.edges.material.color.copy(matched ? MATCH_COLOR : entry.color);
-      entry.edges.material.opacity = dimmed ? 0.25 : 1;
-      entry.edges.material.transparent = dimmed;
-      entry.fill.material.opacity = chosen ? 0.35 : matched ? 0.3 : dimmed ? 0.03 : 0.12;
+      entry.edges.material.opacity = dimmed ? 0.25 : faded ? 0.4 : 1;
+      entry.edges.material.transparent = faded;
+      entry.fill.material.opacity = chosen ? 0.35 : matched ? 0.3 : faded ? 0.03 : 0.12;
       entry.label.classList.toggle("selected", chosen);
       entry.label.classList.toggle("match", matched);
       entry.label.classList.toggle("dimmed", dimmed);
