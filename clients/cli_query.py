@@ -19,6 +19,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_server_argument(parser)
     parser.add_argument("--top-k", type=int, default=20, help=f"most objects and relationships (1..{TOP_K_MAX})")
     parser.add_argument("--threshold", type=float, default=None, help="minimum similarity in [-1, 1]")
+    parser.add_argument("--min-evidence", type=float, default=None,
+                        help="only objects the scan backs at least this much (grounding evidence, 0..1)")
+    parser.add_argument("--max-evidence", type=float, default=None,
+                        help="only objects the scan backs at most this much: the doubtful ones")
     parser.add_argument("--json", action="store_true", help="print the full QueryResult as JSON")
 
 
@@ -35,7 +39,8 @@ def format_result(result: QueryResult) -> str:
 
 def run(args: argparse.Namespace) -> int:
     try:
-        request = QueryRequest(text=args.text, top_k=args.top_k, threshold=args.threshold)
+        request = QueryRequest(text=args.text, top_k=args.top_k, threshold=args.threshold,
+                               min_evidence=args.min_evidence, max_evidence=args.max_evidence)
     except ValueError as exc:
         return report_error("query", GraphWriterError(INVALID_INPUT, str(exc).splitlines()[0]))
     try:

@@ -78,6 +78,21 @@ class QueryRequest(_Strict):
         default=20, ge=1, le=TOP_K_MAX, description="Most objects and most relationships returned."
     )
     threshold: Finite | None = Field(default=None, ge=-1.0, le=1.0)
+    min_evidence: Finite | None = Field(
+        default=None, ge=0.0, le=1.0,
+        description="Only objects whose grounding evidence is at least this (objects without a score never match).",
+    )
+    max_evidence: Finite | None = Field(
+        default=None, ge=0.0, le=1.0,
+        description="Only objects whose grounding evidence is at most this: the ones the scan barely backs.",
+    )
+
+    @property
+    def evidence_bounds(self) -> tuple[float, float] | None:
+        """(low, high) when an evidence bound is given, else None."""
+        if self.min_evidence is None and self.max_evidence is None:
+            return None
+        return (self.min_evidence or 0.0, 1.0 if self.max_evidence is None else self.max_evidence)
 
     @model_validator(mode="after")
     def _one_query(self) -> QueryRequest:
@@ -85,8 +100,12 @@ class QueryRequest(_Strict):
             raise ValueError("give either text or pattern, not both")
         if self.text is not None and not self.text.strip():
             raise ValueError("text must not be blank")
-        if self.text is None and self.pattern is None and self.within is None and self.inside is None:
-            raise ValueError("give text, pattern, within or inside")
+        filters = (self.within, self.inside, self.evidence_bounds)
+        if self.text is None and self.pattern is None and all(f is None for f in filters):
+            raise ValueError("give text, pattern, within, inside, min_evidence or max_evidence")
+        bounds = self.evidence_bounds
+        if bounds is not None and bounds[0] > bounds[1]:
+            raise ValueError("min_evidence must be <= max_evidence")
         return self
 
 
@@ -99,7 +118,7 @@ class SearchRequest(QueryRequest):
     max_graphs: int = Field(default=20, ge=1, le=TOP_K_MAX, description="Most graphs returned.")
 
 
-Slot = Literal["subject", "predicate", "object", "label", "triplet", "within", "inside"]
+Slot = Literal["subject", "predicate", "object", "label", "triplet", "within", "inside", "evidence"]
 
 
 class SlotMatch(_Strict):

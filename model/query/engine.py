@@ -54,7 +54,7 @@ from .categories import is_known_category
 from .errors import QueryError
 from .index import GraphIndex, IndexCache, MergedIndex
 from .parser import Slots, parse_pattern, parse_text
-from .scoring import SCORE_DECIMALS, SlotScorer, rank, spatial_mask
+from .scoring import SCORE_DECIMALS, SlotScorer, evidence_mask, rank, spatial_mask
 from .vocabulary import Encoder, Vocabulary
 
 
@@ -93,6 +93,7 @@ class _Plan:
     triplet: SlotScorer | None = None
     sphere: tuple[np.ndarray, float] | None = None
     box: tuple[np.ndarray, np.ndarray] | None = None
+    evidence: tuple[float, float] | None = None
 
     def term_scorers(self) -> list[SlotScorer]:
         """Scorers over the label / predicate table (the triplet table grows during a query: scored lazily)."""
@@ -364,7 +365,7 @@ class QueryEngine:
         slots = self._slots(request)
         parsed = self._parsed(request, slots)
         thresholds = self._thresholds(request, parsed, slots, triplets)
-        plan = _Plan(slots=slots, parsed=parsed, thresholds=thresholds)
+        plan = _Plan(slots=slots, parsed=parsed, thresholds=thresholds, evidence=request.evidence_bounds)
         if request.within is not None:
             plan.sphere = (np.asarray(request.within.center, dtype=np.float64), float(request.within.radius))
         if request.inside is not None:
@@ -428,6 +429,7 @@ class QueryEngine:
     ) -> _Match:
         """Score one graph (or a merged index); ``triplet_rows`` embeds relationship sentences on demand."""
         keep, distance = spatial_mask(index.centers, plan.sphere, plan.box)
+        keep &= evidence_mask(index.evidence, plan.evidence)
         n_objects, n_rels = len(index.label_rows), len(index.rel_subject)
         rel_keep = keep[index.rel_subject] if n_rels else np.zeros(0, dtype=bool)
         mode = plan.parsed.mode
@@ -522,6 +524,11 @@ class QueryEngine:
             low, high = plan.box
             query = f"inside ({', '.join(f'{c:g}' for c in low)})..({', '.join(f'{c:g}' for c in high)})"
             why.append(SlotMatch(slot="inside", query=query, matched=label, similarity=1.0))
+        if plan.evidence is not None:
+            low, high = plan.evidence
+            evidence = match.index.evidence[position]
+            why.append(SlotMatch(slot="evidence", query=f"evidence {low:g}..{high:g}", matched=f"{label} ({evidence:.2f})",
+                                 similarity=1.0))
         return why
 
     def _relationship_why(self, plan: _Plan, match: _Match, rel: int) -> list[SlotMatch]:

@@ -43,6 +43,7 @@ class GraphIndex:
     generation: int
     label_rows: np.ndarray  # int64 [n_objects]
     centers: np.ndarray  # float64 [n_objects, 3]
+    evidence: np.ndarray  # float64 [n_objects], NaN where the object carries no grounding score
     rel_subject: np.ndarray  # int64 [n_relationships], positions into graph.objects
     rel_object: np.ndarray  # int64 [n_relationships]
     predicate_rows: np.ndarray  # int64 [n_relationships]
@@ -60,12 +61,14 @@ class GraphIndex:
         rel_object = np.array([position[r.object] for r in rels], dtype=np.int64)
         rows = terms.rows(labels + predicates)
         centers = np.array([obj.center for obj in objects], dtype=np.float64).reshape(len(objects), 3)
+        evidence = np.array([np.nan if obj.evidence is None else obj.evidence for obj in objects], dtype=np.float64)
         return cls(
             graph=graph,
             stamp=graph_stamp(graph),
             generation=terms.generation,
             label_rows=rows[: len(labels)],
             centers=centers,
+            evidence=evidence,
             rel_subject=rel_subject,
             rel_object=rel_object,
             predicate_rows=rows[len(labels) :],
@@ -134,6 +137,7 @@ class MergedIndex:
             generation=parts[0].generation if parts else -1,
             label_rows=cat([p.label_rows for p in parts], np.int64),
             centers=cat([p.centers for p in parts], np.float64, 3),
+            evidence=cat([p.evidence for p in parts], np.float64),
             rel_subject=cat([p.rel_subject for p in parts], np.int64) + rel_shift,
             rel_object=cat([p.rel_object for p in parts], np.int64) + rel_shift,
             predicate_rows=cat([p.predicate_rows for p in parts], np.int64),

@@ -77,6 +77,15 @@ def spatial_mask(
     return keep, distance
 
 
+def evidence_mask(evidence: np.ndarray, bounds: tuple[float, float] | None) -> np.ndarray:
+    """Objects whose evidence lies in ``bounds`` (inclusive); unscored objects (NaN) never do."""
+    if bounds is None:
+        return np.ones(len(evidence), dtype=bool)
+    low, high = bounds
+    with np.errstate(invalid="ignore"):
+        return (evidence >= low) & (evidence <= high)
+
+
 def rank(scores: np.ndarray, candidates: np.ndarray, tiebreak: np.ndarray | None = None) -> np.ndarray:
     """``candidates`` (indices) ordered best score first; ties by ``tiebreak`` ascending, then index.
 

@@ -151,6 +151,30 @@ def test_spatial_only_query_returns_objects_nearest_first(engine, living_room):
     assert all(r.subject.label in {"kettle", "cup", "table"} for r in result.relationships)
 
 
+def _with_evidence(graph, scores: dict[str, float]):
+    """``graph`` with grounding evidence on the objects named in ``scores`` (the others stay unscored)."""
+    objects = [o.model_copy(update={"evidence": scores.get(o.label)}) for o in graph.objects]
+    return graph.model_copy(update={"id": f"{graph.id}-evidence", "objects": objects})
+
+
+def test_evidence_bounds_keep_well_backed_or_doubtful_objects(engine, living_room):
+    graph = _with_evidence(living_room, {"book": 0.9, "vase": 0.2, "box": 0.55})
+    backed = engine.query(graph, QueryRequest(text="everything on the shelf", min_evidence=0.5))
+    assert set(_labels(backed.objects)) == {"book", "box"}
+    doubtful = engine.query(graph, QueryRequest(max_evidence=0.5))  # a filter alone is a query
+    assert doubtful.parsed.mode == "spatial" and _labels(doubtful.objects) == ["vase"]
+    assert [w.slot for w in doubtful.objects[0].why] == ["evidence"] and "0.20" in doubtful.objects[0].why[0].matched
+    band = engine.query(graph, QueryRequest(min_evidence=0.5, max_evidence=0.6))
+    assert _labels(band.objects) == ["box"]
+
+
+def test_evidence_bounds_are_validated():
+    with pytest.raises(ValueError, match="min_evidence must be <= max_evidence"):
+        QueryRequest(min_evidence=0.7, max_evidence=0.3)
+    with pytest.raises(ValueError):
+        QueryRequest(min_evidence=1.5)
+
+
 def test_all_wildcard_pattern_returns_every_relationship(engine, living_room):
     result = engine.query(living_room, QueryRequest(pattern={}, top_k=1000))
     assert result.total_relationships == len(living_room.relationships)
