@@ -35,6 +35,7 @@ from scipy.spatial import ConvexHull, QhullError
 from graphwrit3r.model.preprocess.framing import floor_height
 
 MAX_GRID_CELLS = 1 << 24  # a floor plan larger than this uses coarser cells
+MAX_OUTLINE_VERTICES = 128  # well within schemas.graph.ROOM_MAX_VERTICES
 
 
 @dataclass(frozen=True)
@@ -265,7 +266,10 @@ def _outline(mask: np.ndarray, part: Partition) -> np.ndarray:
     except (QhullError, ValueError):
         lo, hi = corners.min(axis=0), corners.max(axis=0)
         return np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
-    return corners[hull.vertices]  # ConvexHull lists 2-D vertices counter-clockwise
+    outline = corners[hull.vertices]  # ConvexHull lists 2-D vertices counter-clockwise
+    if len(outline) > MAX_OUTLINE_VERTICES:  # the schema's bound; every k-th vertex keeps the order
+        outline = outline[np.linspace(0, len(outline), MAX_OUTLINE_VERTICES, endpoint=False).astype(int)]
+    return outline
 
 
 __all__ = ["Partition", "PartitionConfig", "Region", "partition_floor"]
