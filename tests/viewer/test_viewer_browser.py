@@ -200,3 +200,25 @@ def test_weakly_grounded_objects_are_faded_and_marked(browser, server: LocalServ
     assert page.locator('#labels .label[data-id="2"]').get_attribute("title") == ""
     assert page.locator("li.object-item.weak").count() == 1
     page.close()
+
+
+def test_rooms_layer_is_drawn_and_counted(browser, server: LocalServer, viewer_url: str) -> None:
+    from graphwrit3r.schemas import Room
+
+    graph = SceneGraph(
+        objects=[
+            SceneObject(id=0, label="table", center=(1.6, 1.4, 0.375), size=(1.2, 0.8, 0.75), yaw=0.0),
+            SceneObject(id=1, label="bed", center=(6.5, 1.5, 0.3), size=(2.0, 1.6, 0.6), yaw=0.0),
+        ],
+        rooms=[Room(id=0, label="room", polygon=[(0, 0), (4, 0), (4, 3), (0, 3)], objects=[0]),
+               Room(id=1, label="room", polygon=[(4.2, 0), (9, 0), (9, 3), (4.2, 3)], objects=[1])],
+    )
+    with GraphWriterClient(server.url) as client:
+        graph_id = client.import_graph(graph).id
+    page = browser.new_page(viewport={"width": 1200, "height": 800})
+    page.goto(f"{viewer_url}#graph={graph_id}")
+    page.wait_for_function("() => window.graphwrit3rViewer.state.phase === 'done'", timeout=30_000)
+    assert page.evaluate("() => window.graphwrit3rViewer.view.roomCount") == 2
+    assert page.evaluate("() => window.graphwrit3rViewer.view.roomLines.geometry.getAttribute('position').count") == 16
+    assert page.locator("#counts").inner_text() == "2 objects, 0 relationships, 2 rooms"
+    page.close()

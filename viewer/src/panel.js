@@ -34,6 +34,7 @@ export class Panel {
   clear() {
     this.objects.clear();
     this.relationships = [];
+    this.rooms = 0;
     this.selected = null;
     this.objectList.replaceChildren();
     this.queryResults.replaceChildren();
@@ -81,6 +82,7 @@ export class Panel {
     this.clear();
     for (const obj of graph.objects) this.addObject(obj);
     this.relationships = [...graph.relationships];
+    this.rooms = (graph.rooms || []).length;
     this._counts();
     if (keep !== null && this.objects.has(keep)) this.select(keep);
   }
@@ -147,6 +149,7 @@ export class Panel {
   }
 
   _counts() {
-    this.countsEl.textContent = `${this.objects.size} objects, ${this.relationships.length} relationships`;
+    const rooms = this.rooms ? `, ${this.rooms} rooms` : "";
+    this.countsEl.textContent = `${this.objects.size} objects, ${this.relationships.length} relationships${rooms}`;
   }
 }

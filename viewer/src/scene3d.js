@@ -10,6 +10,7 @@ const EDGE_COLOR = new THREE.Color(0x8a94a6);
 const EDGE_SELECTED = new THREE.Color(0xffd166);
 const MATCH_COLOR = new THREE.Color(0xffd166);
 const CLICK_SLOP_PX = 5;
+const ROOM_COLOR = new THREE.Color(0x5ad1a0);
 
 /** A stable colour per label (hue from a string hash), so a class looks the same everywhere. */
 export function labelColor(label) {
@@ -144,6 +145,7 @@ export class SceneView {
     this.objects.clear();
     this.relationships = [];
     this._rebuildEdges();
+    this._setRooms([], []);
     this.selected = null;
     this.matches = null;
     this.framed = !!this.cloud;
@@ -194,6 +196,7 @@ export class SceneView {
     for (const obj of graph.objects) this.addObject(obj);
     this.relationships = [...graph.relationships];
     this._rebuildEdges();
+    this._setRooms(graph.rooms || [], graph.objects);
     this.frameAll();
     if (keepSelected !== null && this.objects.has(keepSelected)) this.select(keepSelected);
     this.requestRender();
@@ -268,6 +271,30 @@ export class SceneView {
       entry.label.classList.toggle("match", matched);
       entry.label.classList.toggle("dimmed", dimmed);
     }
+  }
+
+  /** The rooms layer of a partitioned scan: each room's outline as a closed line at floor height. */
+  _setRooms(rooms, objects) {
+    if (this.roomLines) {
+      this.world.remove(this.roomLines);
+      this.roomLines.geometry.dispose();
+      this.roomLines = null;
+    }
+    this.roomCount = rooms.length;
+    if (!rooms.length) return;
+    const floor = objects.length ? Math.min(...objects.map((o) => o.center[2] - o.size[2] / 2)) : 0;
+    const points = [];
+    for (const room of rooms) {
+      const ring = room.polygon;
+      for (let i = 0; i < ring.length; i++) {
+        const [a, b] = [ring[i], ring[(i + 1) % ring.length]];
+        points.push(a[0], a[1], floor + 0.01, b[0], b[1], floor + 0.01);
+      }
+    }
+    const geometry = new THREE.BufferGeometry();
+    geometry.setAttribute("position", new THREE.Float32BufferAttribute(points, 3));
+    this.roomLines = new THREE.LineSegments(geometry, new THREE.LineBasicMaterial({ color: ROOM_COLOR }));
+    this.world.add(this.roomLines);
   }
 
   _rebuildEdges() {
