@@ -71,8 +71,8 @@ def _case(rooms: int, model: str | None, big_points: int, out: mp.Queue) -> None
         if big_points:
             cloud, read = _big_scan(cloud, big_points, Path(tmp))
             record |= {"points": len(cloud), "read": read}
-        writer.generate(point_cloud=PointCloud(xyz=cloud.xyz[:2000], rgb=cloud.rgb[:2000]),
-                        options=OPTIONS | {"partition": "off"})  # warm the lazy inits
+        warm = np.random.default_rng(0).integers(0, len(cloud), 20_000)
+        writer.generate(point_cloud=PointCloud(xyz=cloud.xyz[warm], rgb=cloud.rgb[warm]), options=OPTIONS)  # lazy inits
         rss_before = _rss_mb("VmRSS")
         _reset_peak()
         started = time.perf_counter()
@@ -138,11 +138,13 @@ def main() -> None:
         records.append(record)
         print(json.dumps({k: v for k, v in record.items() if k != "timings_ms"}), flush=True)
     base = records[0]
-    print(f"\n{'rooms':>5} {'points':>9} {'regions':>7} {'s':>8} {'x base':>7} {'s/room':>7} {'peak MB':>8} {'x base':>7}")
+    print(f"\n{'rooms':>5} {'points':>9} {'m2':>6} {'regions':>7} {'s':>8} {'x base':>7} {'s/room':>7} {'us/pt':>6} "
+          f"{'peak MB':>8} {'x base':>7}")
     for r in records:
         per_room = (r["seconds"] - base["seconds"]) / (r["rooms"] - base["rooms"]) if r["rooms"] != base["rooms"] else float("nan")
-        print(f"{r['rooms']:>5} {r['points']:>9} {r['regions']:>7} {r['seconds']:>8.2f} {r['seconds'] / base['seconds']:>7.2f} "
-              f"{per_room:>7.2f} {r['peak_rss_growth_mb']:>8.0f} {r['peak_rss_growth_mb'] / max(base['peak_rss_growth_mb'], 1):>7.2f}")
+        print(f"{r['rooms']:>5} {r['points']:>9} {r['area_m2']:>6.0f} {r['regions']:>7} {r['seconds']:>8.2f} "
+              f"{r['seconds'] / base['seconds']:>7.2f} {per_room:>7.2f} {1e6 * r['seconds'] / r['points']:>6.1f} "
+              f"{r['peak_rss_growth_mb']:>8.0f} {r['peak_rss_growth_mb'] / max(base['peak_rss_growth_mb'], 1):>7.2f}")
     big = None
     if args.big_points:
         big = run_case(8, args.model, args.big_points)
