@@ -29,8 +29,7 @@ from .openapi import operation_id, truthful_openapi
 from .routes import health, jobs, previews, query, scene_graphs
 from .settings import ServerSettings
 from .state import ServerState
-from .storage.base import Storage
-from .storage.sqlite import SQLiteStorage
+from .storage import Storage, open_storage
 
 log = logging.getLogger("graphwrit3r.server")
 
@@ -76,7 +75,7 @@ def create_app(
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         settings.data_dir.mkdir(parents=True, exist_ok=True)
         settings.uploads_dir.mkdir(parents=True, exist_ok=True)
-        state.storage = storage or SQLiteStorage(settings.database_path)
+        state.storage = storage or open_storage(settings.database_url, settings.database_path)
         state.events = EventLog(asyncio.get_running_loop(), settings.event_history)
         state.jobs = JobService(settings, state.storage, state.events, state.metrics, reader or default_scan_reader(settings.max_upload_bytes, settings.max_points))
         state.jobs.recover()

@@ -1,16 +1,20 @@
 """The inference engine behind the routes: a durable bounded queue and worker threads.
 
-Inference runs off the event loop, in ``settings.concurrency`` threads. Queued jobs are batched
-through the model's ``generate_batch`` when it has one. Every state change is written to storage
-first, so a restart re-queues (or fails, with a reason) whatever was in flight — never loses it.
+Inference runs off the event loop, in ``settings.concurrency`` threads that claim queued jobs from
+storage under a renewed lease. Claimed jobs are batched through the model's ``generate_batch`` when
+it has one. Every state change is written to storage first, so a restart (or, with a shared
+database, another replica once the lease expires) re-queues or fails, with a reason, whatever was in
+flight — never loses it.
 """
 
 from __future__ import annotations
 
 import logging
+import os
+import socket
 import threading
 import time
-from collections import deque
+import uuid
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,7 +32,7 @@ from .metrics import ServerMetrics
 from .model_protocol import BatchGenerate, ScanReader, SceneGraphModel, batch_generate_of
 from .previews import PreviewStore
 from .settings import ServerSettings
-from .storage.base import JobRecord, Storage, UploadedFile, utc_now
+from .storage.base import IdempotencyHit, JobRecord, Storage, UploadedFile, utc_now
 
 log = logging.getLogger("graphwrit3r.server.jobs")
 
@@ -97,7 +101,12 @@ def read_uploads(reader: ScanReader, files: list[UploadedFile]) -> PreparedScan:
 
 
 class JobService:
-    """Submit, cancel, and run jobs. Thread-safe; routes call it from the event loop."""
+    """Submit, cancel, and run jobs. Thread-safe; routes call it from the event loop.
+
+    The queue is the storage's: workers claim queued jobs under a lease that a heartbeat thread
+    renews, so with a shared database any replica's workers may run any replica's upload, and a
+    replica that dies only delays its jobs until their leases run out.
+    """
 
     def __init__(
         self,
@@ -112,42 +121,50 @@ class JobService:
         self.events = events
         self.metrics = metrics
         self.reader = reader
+        self.owner = f"{socket.gethostname()}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
         self.previews = PreviewStore(settings.data_dir / "previews")
         self._cond = threading.Condition()
-        self._queue: deque[str] = deque()
+        self._submitted = 0  # bumped by every local submit, so an idle worker claims at once
         self._running: dict[str, _Running] = {}
         self._prepared: dict[str, PreparedScan] = {}
         self._prepared_bytes = 0
         self._model: SceneGraphModel | None = None
         self._stopping = False
         self._abort = threading.Event()
+        self._heartbeat_stop = threading.Event()
         self._threads: list[threading.Thread] = []
+        self._heartbeat: threading.Thread | None = None
         self._read_slots = threading.BoundedSemaphore(settings.max_concurrent_reads)
 
     # lifecycle
     def recover(self) -> None:
-        """Re-queue jobs a previous process left queued or running (running ones lose an attempt)."""
-        for job in self.storage.jobs_with_status([JobStatus.QUEUED, JobStatus.RUNNING]):
-            if job.status is JobStatus.RUNNING and job.attempts >= self.settings.max_attempts:
-                self._finish(job, JobStatus.FAILED, ErrorInfo(
-                    code="interrupted",
-                    message=f"the server stopped while this job ran, {job.attempts} time(s); giving up",
-                ))
-                continue
+        """Take back jobs a previous process left running (on a shared database, only expired leases).
+
+        Each such job loses an attempt; one out of attempts fails ``interrupted``. Queued jobs whose
+        upload is gone fail ``upload_missing``.
+        """
+        self._settle_stale(include_live=not self.storage.shared)
+        for job in self.storage.jobs_with_status([JobStatus.QUEUED]):
             missing = [f.filename for f in job.files if not Path(f.path).is_file()]
             if missing:
                 self._finish(job, JobStatus.FAILED, ErrorInfo(
                     code="upload_missing", message="uploaded scan is gone from disk", details={"files": missing}
                 ))
-                continue
-            job.status, job.stage, job.started_at = JobStatus.QUEUED, None, None
-            self.storage.put_job(job)
-            self.events.open(job.id)
-            self.events.publish(job.id, JobEventType.STATUS, {"status": "queued", "recovered": True})
-            with self._cond:
-                self._queue.append(job.id)
         self.metrics.queue_depth.set(self.queue_depth)
         log.info("recovered jobs", extra={"queued": self.queue_depth})
+
+    def _settle_stale(self, include_live: bool) -> None:
+        for job in self.storage.requeue_stale(self.settings.max_attempts, include_live):
+            if job.status is JobStatus.QUEUED:
+                self.events.reset(job.id)
+                self.events.open(job.id)
+                self.events.publish(job.id, JobEventType.STATUS, {"status": "queued", "recovered": True})
+                log.info("job re-queued: its lease ran out", extra={"job_id": job.id, "attempts": job.attempts})
+                with self._cond:
+                    self._submitted += 1
+                    self._cond.notify()
+            else:
+                self._after_final(job, None)
 
     def start(self, model: SceneGraphModel) -> None:
         """Hand the (warmed-up) model to the workers and start them."""
@@ -157,6 +174,9 @@ class JobService:
                 thread = threading.Thread(target=self._worker, name=f"graphwrit3r-worker-{index}", daemon=True)
                 thread.start()
                 self._threads.append(thread)
+            if self._heartbeat is None:
+                self._heartbeat = threading.Thread(target=self._beat, name="graphwrit3r-lease", daemon=True)
+                self._heartbeat.start()
             self._cond.notify_all()
 
     def stop_accepting(self) -> None:
@@ -176,11 +196,30 @@ class JobService:
             self._abort.set()
             for thread in self._threads:
                 thread.join(10.0)
+        self._heartbeat_stop.set()
+        if self._heartbeat is not None:
+            self._heartbeat.join(10.0)
+
+    def _beat(self) -> None:
+        """Renew this process's leases, pass on cancel requests, and free jobs of dead workers."""
+        every = max(0.05, self.settings.lease_s / 3)
+        while not self._heartbeat_stop.wait(every):
+            try:
+                with self._cond:
+                    ids = list(self._running)
+                for job_id in self.storage.renew_leases(self.owner, ids, self.settings.lease_s):
+                    with self._cond:
+                        running = self._running.get(job_id)
+                    if running is not None:
+                        running.cancel.set()
+                self._settle_stale(include_live=False)
+                self.metrics.queue_depth.set(self.queue_depth)
+            except Exception:  # a database hiccup must not end the heartbeat; the next beat retries
+                log.exception("lease heartbeat failed")
 
     @property
     def queue_depth(self) -> int:
-        with self._cond:
-            return len(self._queue)
+        return self.storage.count_jobs([JobStatus.QUEUED])
 
     @property
     def running_count(self) -> int:
@@ -190,8 +229,7 @@ class JobService:
     # requests
     def check_accepting(self) -> None:
         """Raise the 503 ``submit`` would, before an upload is read (reading is the expensive part)."""
-        with self._cond:
-            self._refuse_if_full()
+        self._refuse_if_full()
 
     def read(self, files: list[UploadedFile]) -> PreparedScan:
         """Read an upload inside the process-wide read budget (blocking; call it off the event loop).
@@ -214,10 +252,11 @@ class JobService:
         if self._stopping:
             raise ApiError(503, "shutting_down", "the server is shutting down",
                            headers={"Retry-After": str(self.settings.retry_after_s)})
-        if len(self._queue) >= self.settings.max_queue:
+        depth = self.queue_depth
+        if depth >= self.settings.max_queue:
             raise ApiError(
-                503, "queue_full", f"{len(self._queue)} jobs are waiting; try again later",
-                {"queue_depth": len(self._queue), "max_queue": self.settings.max_queue},
+                503, "queue_full", f"{depth} jobs are waiting; try again later",
+                {"queue_depth": depth, "max_queue": self.settings.max_queue},
                 headers={"Retry-After": str(self.settings.retry_after_s)},
             )
 
@@ -225,65 +264,107 @@ class JobService:
         self, job_id: str, files: list[UploadedFile], options: GenerateOptions, prepared: PreparedScan | None
     ) -> JobRecord:
         """Queue a job (503 ``queue_full`` with Retry-After when the queue is at its limit)."""
+        return self.submit_once(job_id, files, options, prepared)[0]
+
+    def submit_once(
+        self, job_id: str, files: list[UploadedFile], options: GenerateOptions, prepared: PreparedScan | None,
+        idempotency_key: str | None = None, fingerprint: str = "",
+    ) -> tuple[JobRecord, bool]:
+        """Queue a job unless ``idempotency_key`` already names one; returns (the job, whether it is new).
+
+        The same key with another request (``fingerprint``) is refused with 422 ``idempotency_key_reused``.
+        """
         job = JobRecord(id=job_id, options=options.model_dump(mode="json", exclude_unset=True), files=files)
+        self._refuse_if_full()
+        hit = self.storage.insert_job(job, idempotency_key, fingerprint)
+        if hit is not None:
+            return self.replay(idempotency_key or "", hit, fingerprint), False
+        self.events.open(job.id)
+        self.events.publish(job.id, JobEventType.STATUS, {"status": "queued"})
         with self._cond:
-            self._refuse_if_full()
-            self.storage.put_job(job)
-            self.events.open(job.id)
-            self.events.publish(job.id, JobEventType.STATUS, {"status": "queued"})
             if prepared is not None and self._prepared_bytes + prepared.nbytes <= self.settings.prepared_cache_bytes:
                 self._prepared[job.id] = prepared
                 self._prepared_bytes += prepared.nbytes
-            self._queue.append(job.id)
-            self.metrics.queue_depth.set(len(self._queue))
+            self._submitted += 1
             self._cond.notify()
+        self.metrics.queue_depth.set(self.queue_depth)
+        return job, True
+
+    def replay(self, key: str, hit: IdempotencyHit, fingerprint: str) -> JobRecord:
+        """The job an earlier request with this ``Idempotency-Key`` created, if it was the same request."""
+        if hit.fingerprint != fingerprint:
+            raise ApiError(422, "idempotency_key_reused",
+                           "this Idempotency-Key was used with a different request; use a new key",
+                           {"idempotency_key": key, "job_id": hit.job_id})
+        job = self.storage.get_job(hit.job_id)
+        if job is None:
+            raise ApiError(409, "idempotency_key_orphaned", "the job this Idempotency-Key created is gone",
+                           {"idempotency_key": key, "job_id": hit.job_id})
         return job
 
     def get(self, job_id: str) -> JobRecord | None:
         return self.storage.get_job(job_id)
 
     def cancel(self, job_id: str) -> JobRecord:
-        """Cancel a queued job at once, or ask a running one to stop at its next decode step."""
-        with self._cond:
-            job = self.storage.get_job(job_id)
-            if job is None:
-                raise ApiError(404, "job_not_found", f"no job {job_id!r}")
-            if job.status.is_final:
-                return job
-            running = self._running.get(job_id)
-            if running is not None:
-                running.cancel.set()
-                return job
-            if job_id in self._queue:
-                self._queue.remove(job_id)
+        """Cancel a queued job at once, or ask a running one (here or on another replica) to stop."""
+        job = self.storage.get_job(job_id)
+        if job is None:
+            raise ApiError(404, "job_not_found", f"no job {job_id!r}")
+        if job.status.is_final:
+            return job
+        if self._signal_running(job_id):
+            return job
+        done = self.storage.cancel_queued(job_id)
+        if done is not None:
+            with self._cond:
                 self._drop_prepared(job_id)
-                self.metrics.queue_depth.set(len(self._queue))
-        if running is None:
-            self._finish(job, JobStatus.CANCELLED, ErrorInfo(code="cancelled", message="cancelled by request"))
-        return job if running is not None else (self.storage.get_job(job_id) or job)
+            self._after_final(done, None)
+            return done
+        if not self._signal_running(job_id):  # claimed meanwhile, by another process
+            self.storage.request_cancel(job_id)
+        return self.storage.get_job(job_id) or job
+
+    def _signal_running(self, job_id: str) -> bool:
+        with self._cond:
+            running = self._running.get(job_id)
+        if running is not None:
+            running.cancel.set()
+        return running is not None
 
     # worker side
     def _worker(self) -> None:
         batch_generate = None
         while True:
             with self._cond:
-                while not self._stopping and (not self._queue or self._model is None):
+                while not self._stopping and self._model is None:
                     self._cond.wait()
                 if self._stopping:
                     return
-                model = self._model
-                assert model is not None
-                batch_generate = batch_generate_of(model) if self.settings.max_batch > 1 else None
-                take = self.settings.max_batch if batch_generate is not None else 1
-                ids = [self._queue.popleft() for _ in range(min(take, len(self._queue)))]
+                model, seen = self._model, self._submitted
+            assert model is not None
+            batch_generate = batch_generate_of(model) if self.settings.max_batch > 1 else None
+            take = self.settings.max_batch if batch_generate is not None else 1
+            try:
+                jobs = self.storage.claim_jobs(self.owner, take, self.settings.lease_s)
+            except Exception:  # the database is away: wait and retry rather than end the worker
+                log.exception("claiming jobs failed")
+                jobs = []
+            if not jobs:
+                with self._cond:
+                    if not self._stopping and self._submitted == seen:
+                        self._cond.wait(self.settings.queue_poll_s)
+                continue
+            ids = [job.id for job in jobs]
+            with self._cond:
                 contexts = {job_id: _Running(deadline=time.monotonic() + self.settings.inference_timeout_s)
                             for job_id in ids}
                 self._running.update(contexts)
                 prepared = {job_id: self._drop_prepared(job_id) for job_id in ids}
-                self.metrics.queue_depth.set(len(self._queue))
                 self.metrics.running_jobs.set(len(self._running))
+            self.metrics.queue_depth.set(self.queue_depth)
             try:
-                jobs = [j for j in (self._begin(job_id) for job_id in ids) if j is not None]
+                for job in jobs:
+                    self._begin(job)
                 if len(jobs) > 1 and batch_generate is not None:
                     self._run_batch(model, batch_generate, jobs, contexts, prepared)
                 else:
@@ -305,17 +386,13 @@ class JobService:
             self._prepared_bytes -= prepared.nbytes
         return prepared
 
-    def _begin(self, job_id: str) -> JobRecord | None:
-        job = self.storage.get_job(job_id)
-        if job is None or job.status is not JobStatus.QUEUED:
-            return None
-        job.status, job.started_at, job.attempts = JobStatus.RUNNING, utc_now(), job.attempts + 1
-        self.metrics.queue_wait_seconds.observe(max(0.0, (job.started_at - job.created_at).total_seconds()))
-        job.stage = "read"
-        self.storage.put_job(job)
+    def _begin(self, job: JobRecord) -> None:
+        """A claimed job (already running in storage) announces itself."""
+        if job.started_at is not None:
+            self.metrics.queue_wait_seconds.observe(max(0.0, (job.started_at - job.created_at).total_seconds()))
+        self.events.open(job.id)
         self.events.publish(job.id, JobEventType.STATUS, {"status": "running", "attempt": job.attempts})
         self.events.publish(job.id, JobEventType.STAGE, {"stage": "read"})
-        return job
 
     def _should_stop(self, ctx: _Running) -> Callable[[], bool]:
         return lambda: ctx.cancel.is_set() or self._abort.is_set() or time.monotonic() > ctx.deadline
@@ -512,15 +589,19 @@ class JobService:
         job.status, job.error, job.finished_at = status, error, utc_now()
         job.stage = None if status is not JobStatus.SUCCEEDED else "done"
         self.storage.put_job(job)
+        self._after_final(job, graph)
+
+    def _after_final(self, job: JobRecord, graph: SceneGraph | None) -> None:
+        """What follows a final status in storage: the last events, the metric, the upload removed."""
         if graph is not None:
             self.events.publish(job.id, JobEventType.GRAPH, {"graph": graph.model_dump(mode="json")})
-        if error is not None:
-            self.events.publish(job.id, JobEventType.ERROR, {"status": status.value,
-                                                             "error": error.model_dump(mode="json")})
+        if job.error is not None:
+            self.events.publish(job.id, JobEventType.ERROR, {"status": job.status.value,
+                                                             "error": job.error.model_dump(mode="json")})
         self.events.close(job.id)
-        self.metrics.jobs.labels(status.value).inc()
+        self.metrics.jobs.labels(job.status.value).inc()
         self._delete_uploads(job)
-        log.info("job finished", extra={"job_id": job.id, "status": status.value})
+        log.info("job finished", extra={"job_id": job.id, "status": job.status.value})
 
     def _requeue(self, job: JobRecord) -> None:
         """Interrupted by shutdown: back to queued in storage, picked up by the next process."""

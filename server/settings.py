@@ -37,6 +37,19 @@ class ServerSettings(BaseSettings):
     # storage
     data_dir: Path = Path("graphwrit3r-data")
     retain_uploads: bool = Field(default=False, description="Keep uploaded scans after processing.")
+    database_url: str | None = Field(
+        default=None,
+        description="postgresql://... to share jobs and graphs between replicas (needs graphwrit3r[postgres]);"
+        " None = SQLite in data_dir. The data dir (uploads, previews) must then be shared storage too.",
+    )
+    lease_s: float = Field(
+        default=30.0, gt=0,
+        description="A running job's lease, renewed every third of it; a job whose worker stops renewing"
+        " goes back to the queue after this.",
+    )
+    queue_poll_s: float = Field(
+        default=1.0, gt=0, description="How often an idle worker looks for jobs other replicas queued."
+    )
     # limits
     max_upload_bytes: int = Field(default=512 * MiB, ge=1, description="Per request, all parts together.")
     max_points: int = Field(default=5_000_000, ge=1, description="Beyond it scans are voxel-downsampled.")

@@ -1,4 +1,9 @@
-"""The storage interface the server depends on, so a server database can replace SQLite."""
+"""The storage interface the server depends on, so a server database can replace SQLite.
+
+The job queue lives here too: workers claim queued jobs under a lease they keep renewing, so
+several server processes (replicas) can share one database, and a job whose worker died goes
+back to the queue when its lease runs out.
+"""
 
 from __future__ import annotations
 
@@ -58,8 +63,19 @@ class JobRecord:
         )
 
 
+@dataclass(frozen=True)
+class IdempotencyHit:
+    """The job an ``Idempotency-Key`` already names, and the fingerprint of the request that made it."""
+
+    job_id: str
+    fingerprint: str
+
+
 class Storage(Protocol):
     """Jobs and graphs. Implementations must be safe to call from several threads."""
+
+    #: True when other processes may run workers on the same data (their leases must be respected).
+    shared: bool
 
     def put_graph(self, graph: SceneGraph, source: GraphSource) -> None: ...
 
@@ -85,6 +101,39 @@ class Storage(Protocol):
 
     def jobs_with_status(self, statuses: list[JobStatus]) -> list[JobRecord]:
         """Oldest first, so re-queued work keeps its order."""
+        ...
+
+    def count_jobs(self, statuses: list[JobStatus]) -> int: ...
+
+    def insert_job(self, job: JobRecord, idempotency_key: str | None = None, fingerprint: str = ""
+                   ) -> IdempotencyHit | None:
+        """Store a new job; with a key, atomically: when the key is taken, store nothing and return it."""
+        ...
+
+    def find_idempotency_key(self, key: str) -> IdempotencyHit | None: ...
+
+    def claim_jobs(self, owner: str, limit: int, lease_s: float) -> list[JobRecord]:
+        """Take up to ``limit`` queued jobs, oldest first, as running under ``owner``'s lease.
+
+        A job is handed to one claimer only, however many processes claim at once.
+        """
+        ...
+
+    def renew_leases(self, owner: str, job_ids: list[str], lease_s: float) -> set[str]:
+        """Extend ``owner``'s leases; returns the ids among them whose cancellation was requested."""
+        ...
+
+    def requeue_stale(self, max_attempts: int, include_live: bool) -> list[JobRecord]:
+        """Running jobs whose lease expired (every running job with ``include_live``) go back to the
+        queue, or fail ``interrupted`` after ``max_attempts``; returns them as stored now."""
+        ...
+
+    def cancel_queued(self, job_id: str) -> JobRecord | None:
+        """Cancel the job if it is still queued (no worker can claim it meanwhile); None otherwise."""
+        ...
+
+    def request_cancel(self, job_id: str) -> None:
+        """Flag a running job so the worker holding it stops at its next lease renewal."""
         ...
 
     def close(self) -> None: ...

@@ -1,19 +1,23 @@
-"""SQLite (WAL) storage: one file under the data dir, safe across threads and restarts."""
+"""SQLite (WAL) storage: one file under the data dir, safe across threads and restarts.
+
+The default for one server process. Leases are kept as on PostgreSQL, so the worker code is the
+same, but a restart may take every running job back at once (no other process can hold one).
+"""
 
 from __future__ import annotations
 
 import sqlite3
 import threading
-from dataclasses import asdict
-from datetime import datetime
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
-import orjson
+from graphwrit3r.schemas.api import JobStatus, SceneGraphSummary
+from graphwrit3r.schemas.graph import SceneGraph
 
-from graphwrit3r.schemas.api import ErrorInfo, JobStatus, SceneGraphSummary
-from graphwrit3r.schemas.graph import ModelInfo, SceneGraph
-
-from .base import GraphSource, JobRecord, UploadedFile
+from .base import GraphSource, IdempotencyHit, JobRecord
+from .codec import cancelled, claimed, decode_graph, decode_job, encode_graph, encode_job, expired, summaries
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS graphs (
@@ -34,15 +38,33 @@ CREATE TABLE IF NOT EXISTS jobs (
     body BLOB NOT NULL
 );
 CREATE INDEX IF NOT EXISTS jobs_status ON jobs (status, created_at);
+CREATE TABLE IF NOT EXISTS idempotency_keys (
+    key TEXT PRIMARY KEY,
+    fingerprint TEXT NOT NULL,
+    job_id TEXT NOT NULL,
+    created_at TEXT NOT NULL
+);
 """
-
-
-def _dt(value: str | None) -> datetime | None:
-    return datetime.fromisoformat(value) if value else None
+# columns added after the first release; an older database gains them on open
+LEASE_COLUMNS = {
+    "lease_owner": "TEXT",
+    "lease_until": "REAL",
+    "cancel_requested": "INTEGER NOT NULL DEFAULT 0",
+}
+# a stored record replaces the row's body; the lease survives only while the job stays running
+UPSERT_JOB = (
+    "INSERT INTO jobs (id, status, created_at, body) VALUES (?, ?, ?, ?) ON CONFLICT (id) DO UPDATE SET"
+    " status = excluded.status, created_at = excluded.created_at, body = excluded.body,"
+    " lease_owner = CASE WHEN excluded.status = 'running' THEN jobs.lease_owner END,"
+    " lease_until = CASE WHEN excluded.status = 'running' THEN jobs.lease_until END,"
+    " cancel_requested = CASE WHEN excluded.status IN ('queued', 'running') THEN jobs.cancel_requested ELSE 0 END"
+)
 
 
 class SQLiteStorage:
     """Implements :class:`~graphwrit3r.server.storage.base.Storage` on one SQLite file."""
+
+    shared = False
 
     def __init__(self, path: Path) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -51,10 +73,25 @@ class SQLiteStorage:
         self._db.execute("PRAGMA journal_mode=WAL")
         self._db.execute("PRAGMA synchronous=NORMAL")
         self._db.executescript(SCHEMA)
+        have = {row[1] for row in self._db.execute("PRAGMA table_info(jobs)")}
+        for name, kind in LEASE_COLUMNS.items():
+            if name not in have:
+                self._db.execute(f"ALTER TABLE jobs ADD COLUMN {name} {kind}")
+
+    @contextmanager
+    def _transaction(self) -> Iterator[sqlite3.Connection]:
+        """One writer at a time (BEGIN IMMEDIATE), so a claim cannot interleave with another."""
+        with self._lock:
+            self._db.execute("BEGIN IMMEDIATE")
+            try:
+                yield self._db
+            except BaseException:
+                self._db.execute("ROLLBACK")
+                raise
+            self._db.execute("COMMIT")
 
     # graphs
     def put_graph(self, graph: SceneGraph, source: GraphSource) -> None:
-        body = orjson.dumps(graph.model_dump(mode="json"))
         row = (
             graph.id,
             graph.created_at.isoformat(),
@@ -63,7 +100,7 @@ class SQLiteStorage:
             len(graph.objects),
             len(graph.relationships),
             source,
-            body,
+            encode_graph(graph),
         )
         with self._lock:
             self._db.execute(
@@ -75,7 +112,7 @@ class SQLiteStorage:
     def get_graph(self, graph_id: str) -> SceneGraph | None:
         with self._lock:
             row = self._db.execute("SELECT body FROM graphs WHERE id = ?", (graph_id,)).fetchone()
-        return None if row is None else SceneGraph.model_validate(orjson.loads(row[0]))
+        return None if row is None else decode_graph(row[0])
 
     def delete_graph(self, graph_id: str) -> bool:
         with self._lock:
@@ -91,19 +128,7 @@ class SQLiteStorage:
                 rows = self._db.execute(query.format(where=""), (limit + 1,)).fetchall()
             else:
                 rows = self._db.execute(query.format(where="WHERE seq < ?"), (cursor, limit + 1)).fetchall()
-        items = [
-            SceneGraphSummary(
-                id=r[1],
-                created_at=datetime.fromisoformat(r[2]),
-                model=ModelInfo(name=r[3], version=r[4]),
-                object_count=r[5],
-                relationship_count=r[6],
-                source=r[7],
-            )
-            for r in rows[:limit]
-        ]
-        next_cursor = rows[limit - 1][0] if len(rows) > limit else None
-        return items, next_cursor
+        return summaries(rows, limit)
 
     def count_graphs(self) -> int:
         with self._lock:
@@ -122,35 +147,17 @@ class SQLiteStorage:
                     rows += self._db.execute(
                         f"SELECT body FROM graphs WHERE id IN ({marks}) ORDER BY seq DESC", chunk
                     ).fetchall()
-        return [SceneGraph.model_validate(orjson.loads(r[0])) for r in rows]
+        return [decode_graph(r[0]) for r in rows]
 
     # jobs
     def put_job(self, job: JobRecord) -> None:
-        body = orjson.dumps(
-            {
-                "status": job.status.value,
-                "options": job.options,
-                "files": [asdict(f) for f in job.files],
-                "stage": job.stage,
-                "progress": job.progress,
-                "error": job.error.model_dump(mode="json") if job.error else None,
-                "graph_id": job.graph_id,
-                "created_at": job.created_at.isoformat(),
-                "started_at": job.started_at.isoformat() if job.started_at else None,
-                "finished_at": job.finished_at.isoformat() if job.finished_at else None,
-                "attempts": job.attempts,
-            }
-        )
         with self._lock:
-            self._db.execute(
-                "INSERT OR REPLACE INTO jobs (id, status, created_at, body) VALUES (?, ?, ?, ?)",
-                (job.id, job.status.value, job.created_at.isoformat(), body),
-            )
+            self._db.execute(UPSERT_JOB, (job.id, job.status.value, job.created_at.isoformat(), encode_job(job)))
 
     def get_job(self, job_id: str) -> JobRecord | None:
         with self._lock:
             row = self._db.execute("SELECT id, body FROM jobs WHERE id = ?", (job_id,)).fetchone()
-        return None if row is None else _job_from_row(row[0], row[1])
+        return None if row is None else decode_job(row[0], row[1])
 
     def jobs_with_status(self, statuses: list[JobStatus]) -> list[JobRecord]:
         marks = ",".join("?" for _ in statuses)
@@ -159,26 +166,80 @@ class SQLiteStorage:
                 f"SELECT id, body FROM jobs WHERE status IN ({marks}) ORDER BY created_at, id",
                 [s.value for s in statuses],
             ).fetchall()
-        return [_job_from_row(r[0], r[1]) for r in rows]
+        return [decode_job(r[0], r[1]) for r in rows]
+
+    def count_jobs(self, statuses: list[JobStatus]) -> int:
+        marks = ",".join("?" for _ in statuses)
+        with self._lock:
+            row = self._db.execute(f"SELECT COUNT(*) FROM jobs WHERE status IN ({marks})",
+                                   [s.value for s in statuses]).fetchone()
+        return int(row[0])
+
+    def insert_job(self, job: JobRecord, idempotency_key: str | None = None, fingerprint: str = ""
+                   ) -> IdempotencyHit | None:
+        with self._transaction() as db:
+            if idempotency_key is not None:
+                row = db.execute("SELECT job_id, fingerprint FROM idempotency_keys WHERE key = ?",
+                                 (idempotency_key,)).fetchone()
+                if row is not None:
+                    return IdempotencyHit(row[0], row[1])
+                db.execute("INSERT INTO idempotency_keys (key, fingerprint, job_id, created_at) VALUES (?, ?, ?, ?)",
+                           (idempotency_key, fingerprint, job.id, job.created_at.isoformat()))
+            db.execute(UPSERT_JOB, (job.id, job.status.value, job.created_at.isoformat(), encode_job(job)))
+        return None
+
+    def find_idempotency_key(self, key: str) -> IdempotencyHit | None:
+        with self._lock:
+            row = self._db.execute("SELECT job_id, fingerprint FROM idempotency_keys WHERE key = ?",
+                                   (key,)).fetchone()
+        return None if row is None else IdempotencyHit(row[0], row[1])
+
+    def claim_jobs(self, owner: str, limit: int, lease_s: float) -> list[JobRecord]:
+        with self._transaction() as db:
+            rows = db.execute("SELECT id, body FROM jobs WHERE status = 'queued' ORDER BY created_at, id LIMIT ?",
+                              (limit,)).fetchall()
+            jobs = [claimed(decode_job(r[0], r[1])) for r in rows]
+            until = time.time() + lease_s
+            for job in jobs:
+                db.execute("UPDATE jobs SET status = 'running', body = ?, lease_owner = ?, lease_until = ?"
+                           " WHERE id = ?", (encode_job(job), owner, until, job.id))
+        return jobs
+
+    def renew_leases(self, owner: str, job_ids: list[str], lease_s: float) -> set[str]:
+        if not job_ids:
+            return set()
+        marks = ",".join("?" for _ in job_ids)
+        with self._transaction() as db:
+            db.execute(f"UPDATE jobs SET lease_until = ? WHERE lease_owner = ? AND status = 'running'"
+                       f" AND id IN ({marks})", (time.time() + lease_s, owner, *job_ids))
+            rows = db.execute(f"SELECT id FROM jobs WHERE cancel_requested = 1 AND id IN ({marks})",
+                              job_ids).fetchall()
+        return {r[0] for r in rows}
+
+    def requeue_stale(self, max_attempts: int, include_live: bool) -> list[JobRecord]:
+        where = "status = 'running'" + ("" if include_live else " AND (lease_until IS NULL OR lease_until < ?)")
+        with self._transaction() as db:
+            rows = db.execute(f"SELECT id, body FROM jobs WHERE {where} ORDER BY created_at, id",
+                              () if include_live else (time.time(),)).fetchall()
+            jobs = [expired(decode_job(r[0], r[1]), max_attempts) for r in rows]
+            for job in jobs:
+                db.execute(UPSERT_JOB, (job.id, job.status.value, job.created_at.isoformat(), encode_job(job)))
+        return jobs
+
+    def cancel_queued(self, job_id: str) -> JobRecord | None:
+        with self._transaction() as db:
+            row = db.execute("SELECT id, body FROM jobs WHERE id = ? AND status = 'queued'", (job_id,)).fetchone()
+            if row is None:
+                return None
+            job = cancelled(decode_job(row[0], row[1]))
+            db.execute(UPSERT_JOB, (job.id, job.status.value, job.created_at.isoformat(), encode_job(job)))
+        return job
+
+    def request_cancel(self, job_id: str) -> None:
+        with self._lock:
+            self._db.execute("UPDATE jobs SET cancel_requested = 1 WHERE id = ? AND status = 'running'", (job_id,))
 
     def close(self) -> None:
         with self._lock:
             self._db.close()
 
-
-def _job_from_row(job_id: str, body: bytes) -> JobRecord:
-    data = orjson.loads(body)
-    return JobRecord(
-        id=job_id,
-        status=JobStatus(data["status"]),
-        options=data["options"],
-        files=[UploadedFile(**f) for f in data["files"]],
-        stage=data["stage"],
-        progress=data["progress"],
-        error=ErrorInfo.model_validate(data["error"]) if data["error"] else None,
-        graph_id=data["graph_id"],
-        created_at=datetime.fromisoformat(data["created_at"]),
-        started_at=_dt(data["started_at"]),
-        finished_at=_dt(data["finished_at"]),
-        attempts=data["attempts"],
-    )
