@@ -6,6 +6,7 @@ chunk by chunk, writes each scan part to its own file, and stops at the first by
 
 from __future__ import annotations
 
+import hashlib
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,6 +29,7 @@ _SUFFIX = re.compile(r"^\.[A-Za-z0-9]{1,12}$")
 class ParsedUpload:
     files: list[UploadedFile] = field(default_factory=list)
     options: bytes | None = None
+    digest: str = ""  # SHA-256 over every part's name, filename and bytes: what an Idempotency-Key pins
 
 
 def safe_suffix(filename: str) -> str:
@@ -52,6 +54,7 @@ class _PartSink:
         self._upload: UploadedFile | None = None
         self._options: bytearray | None = None
         self._seen: set[str] = set()
+        self._hash = hashlib.sha256()
 
     def callbacks(self) -> dict:
         return {
@@ -84,15 +87,19 @@ class _PartSink:
             raise ApiError(422, "duplicate_field", f"form field {name!r} given twice", {"field": name})
         self._seen.add(name)
         self._name = name
+        self._hash.update(b"\0part\0" + name.encode())
         if name == OPTIONS_FIELD:
             self._options = bytearray()
             return
         filename = params.get(b"filename", b"").decode("utf-8", "replace") or name
+        self._hash.update(b"\0filename\0" + filename.encode("utf-8", "replace"))
         path = self.dest_dir / f"{self.prefix}-{name}{safe_suffix(filename)}"
         self._file = open(path, "wb")  # noqa: SIM115 - closed in _part_end / close()
         self._upload = UploadedFile(modality=name, path=str(path), filename=filename[:256], size=0)  # type: ignore[arg-type]
 
     def _part_data(self, data: bytes, start: int, end: int) -> None:
+        if self._name != OPTIONS_FIELD:
+            self._hash.update(data[start:end])
         if self._options is not None:
             self._options += data[start:end]
             if len(self._options) > self.max_options_bytes:
@@ -153,6 +160,7 @@ async def receive_upload(
         parser.finalize()
         if sink._name is not None and sink._file is not None:
             raise ApiError(422, "malformed_multipart", "the multipart body ended inside a part")
+        sink.result.digest = sink._hash.hexdigest()
     except MultipartParseError as exc:
         sink.close()
         _remove(sink.written_paths())

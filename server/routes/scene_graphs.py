@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import hashlib
+import re
 import uuid
 
 import orjson
-from fastapi import APIRouter, Depends, Path, Query, Request, Response
+from fastapi import APIRouter, Depends, Header, Path, Query, Request, Response
 from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 
@@ -27,6 +29,7 @@ from ..uploads import receive_upload
 router = APIRouter(prefix="/v1/scene-graphs", tags=["scene graphs"], dependencies=[Depends(require_api_key)])
 
 MAX_CURSOR = 2**63 - 1  # SQLite's INTEGER range
+IDEMPOTENCY_KEY = re.compile(r"^[\x21-\x7e]{1,255}$")  # visible ASCII, as the IETF draft's examples
 GraphId = Path(min_length=1, max_length=128, description="A stored scene graph's id.")
 
 UPLOAD_BODY = {
@@ -88,7 +91,11 @@ def _discard(files: list[UploadedFile]) -> None:
     summary="Upload a scan and infer its scene graph",
     description="Multipart upload with `point_cloud` and/or `gaussians` files and an optional JSON `options` "
     "part (`GenerateOptions`). Answers 202 with the job's URLs; with `?wait=true`, 200 with the graph "
-    "if it finishes within the request timeout, else 202 with `Location` of the still-running job.",
+    "if it finishes within the request timeout, else 202 with `Location` of the still-running job. "
+    "An `Idempotency-Key` header makes retries safe: the same key with the same files and options "
+    "answers with the job the first request created (header `Idempotent-Replayed: true`), never a "
+    "second job, even across restarts; the same key with a different request is 422 "
+    "`idempotency_key_reused`.",
     openapi_extra=UPLOAD_BODY,
     responses={
         200: {"model": SceneGraph, "description": "the finished graph (`?wait=true`)"},
@@ -100,33 +107,56 @@ async def create_scene_graph(
     request: Request,
     wait: bool = Query(False, description="Wait for the graph instead of answering 202 at once."),
     timeout: float | None = Query(None, gt=0, le=86400, description="Seconds to wait (capped by the server)."),
+    idempotency_key: str | None = Header(None, max_length=255, description="Makes a retried upload safe."),
     jobs: JobService = Depends(get_jobs),
 ) -> Response:
     state: ServerState = get_state(request)
     settings = state.settings
+    if idempotency_key is not None and not IDEMPOTENCY_KEY.match(idempotency_key):
+        raise ApiError(422, "invalid_idempotency_key", "Idempotency-Key must be 1-255 visible ASCII characters")
     job_id = uuid.uuid4().hex
     upload = await receive_upload(
         request, settings.uploads_dir, job_id, settings.max_upload_bytes, settings.max_options_bytes
     )
+    replayed = False
     try:
         if not upload.files:
             raise ApiError(422, "no_scan", "send a `point_cloud` and/or a `gaussians` file")
         options = _parse_options(upload.options)
-        jobs.check_accepting()
-        try:
-            prepared = await run_in_threadpool(jobs.read, upload.files)
-        except ScanFormatError as exc:
-            raise scan_error_to_api(exc) from None
-        jobs.submit(job_id, upload.files, options, prepared)
+        fingerprint = _fingerprint(upload.digest, options)
+        hit = jobs.storage.find_idempotency_key(idempotency_key) if idempotency_key is not None else None
+        if hit is not None:
+            job, replayed = jobs.replay(idempotency_key or "", hit, fingerprint), True
+        else:
+            jobs.check_accepting()
+            try:
+                prepared = await run_in_threadpool(jobs.read, upload.files)
+            except ScanFormatError as exc:
+                raise scan_error_to_api(exc) from None
+            job, created = jobs.submit_once(job_id, upload.files, options, prepared, idempotency_key, fingerprint)
+            replayed = not created  # a concurrent request with the same key got there first
+        if replayed:
+            _discard(upload.files)
     except BaseException:
         _discard(upload.files)
         raise
+    job_id = job.id
     status_url, events_url = f"/v1/jobs/{job_id}", f"/v1/jobs/{job_id}/events"
+    extra = {"Idempotent-Replayed": "true"} if replayed else {}
     if wait:
         limit = min(timeout or settings.wait_timeout_s, settings.wait_timeout_s)
-        return await _wait_for_graph(state, jobs, job_id, status_url, limit)
-    accepted = JobAccepted(job_id=job_id, status=JobStatus.QUEUED, status_url=status_url, events_url=events_url)
-    return FastJSONResponse(accepted.model_dump(mode="json"), status_code=202, headers={"Location": status_url})
+        answer = await _wait_for_graph(state, jobs, job_id, status_url, limit)
+        answer.headers.update(extra)
+        return answer
+    accepted = JobAccepted(job_id=job_id, status=job.status, status_url=status_url, events_url=events_url)
+    return FastJSONResponse(accepted.model_dump(mode="json"), status_code=202,
+                            headers={"Location": status_url, **extra})
+
+
+def _fingerprint(parts_digest: str, options: GenerateOptions) -> str:
+    """The request an Idempotency-Key stands for: the files, and the options as parsed (not as spelled)."""
+    canonical = options.model_dump_json(exclude_unset=True)
+    return hashlib.sha256(f"{parts_digest}\0{canonical}".encode()).hexdigest()
 
 
 async def _wait_for_graph(state: ServerState, jobs: JobService, job_id: str, status_url: str, timeout: float
