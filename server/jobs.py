@@ -29,7 +29,7 @@ from .errors import ApiError
 from .events import EventLog
 from .logs import request_id_var
 from .metrics import ServerMetrics
-from .model_protocol import BatchGenerate, ScanReader, SceneGraphModel, batch_generate_of
+from .model_protocol import BatchGenerate, ReplicaLost, ScanReader, SceneGraphModel, batch_generate_of
 from .previews import PreviewStore
 from .settings import ServerSettings
 from .storage.base import IdempotencyHit, JobRecord, Storage, UploadedFile, utc_now
@@ -437,6 +437,8 @@ class JobService:
             self._finish(job, JobStatus.CANCELLED, ErrorInfo(code="cancelled", message="cancelled by request"))
         elif outcome == "requeue":
             self._requeue(job)
+        elif isinstance(exc, ReplicaLost):
+            self._replica_lost(job, exc)
         elif outcome == "timeout":
             self._finish(job, JobStatus.FAILED, ErrorInfo(
                 code="inference_timeout",
@@ -447,6 +449,22 @@ class JobService:
             self._finish(job, JobStatus.FAILED, ErrorInfo(
                 code="inference_failed", message=f"{type(exc).__name__}: {exc}"[:500]
             ))
+
+    def _replica_lost(self, job: JobRecord, exc: ReplicaLost) -> None:
+        """Queue the job again (this attempt counts), or fail it ``replica_lost`` when out of attempts."""
+        if job.attempts >= self.settings.max_attempts:
+            self._finish(job, JobStatus.FAILED, ErrorInfo(
+                code="replica_lost", message=f"the model replica decoding this job died, {job.attempts} time(s)",
+                details={"attempts": job.attempts, "reason": str(exc)[:300]},
+            ))
+            return
+        job.status, job.stage, job.started_at = JobStatus.QUEUED, None, None
+        self.storage.put_job(job)
+        self.events.publish(job.id, JobEventType.STATUS, {"status": "queued", "replica_lost": True})
+        log.warning("model replica lost; job re-queued", extra={"job_id": job.id, "attempts": job.attempts})
+        with self._cond:
+            self._submitted += 1
+            self._cond.notify()
 
     def _stream(self, model: SceneGraphModel, job: JobRecord, ctx: _Running, scans: PreparedScan) -> SceneGraph:
         should_stop = self._should_stop(ctx)
@@ -550,7 +568,9 @@ class JobService:
             rest = []
             for job, scans in ready:
                 outcome = self._outcome(contexts[job.id])
-                if outcome is None:
+                if isinstance(exc, ReplicaLost):
+                    self._end_abnormally(job, outcome, exc)
+                elif outcome is None:
                     rest.append((job, scans))
                 else:
                     self._end_abnormally(job, outcome, exc)
@@ -588,6 +608,7 @@ class JobService:
         """Store the final status, then send the last event: a client that has the graph (or the error) sees the job done."""
         job.status, job.error, job.finished_at = status, error, utc_now()
         job.stage = None if status is not JobStatus.SUCCEEDED else "done"
+        self._delete_uploads(job)  # first: whoever sees the final status finds the upload gone
         self.storage.put_job(job)
         self._after_final(job, graph)
 

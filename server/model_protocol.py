@@ -35,6 +35,10 @@ class SceneGraphModel(Protocol):
     ) -> Iterator[DecodeEventLike]: ...
 
 
+class ReplicaLost(RuntimeError):
+    """The process decoding a job died (a remote model replica): the job may run again elsewhere."""
+
+
 BatchGenerate = Callable[..., list[SceneGraph]]  # (requests, should_stop=None) -> one graph per request
 ScanReader = Callable[[Path], PointCloud | GaussianSplat]
 

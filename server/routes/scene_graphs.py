@@ -64,7 +64,7 @@ IMPORT_EXAMPLE = {
 
 # final job error code -> HTTP status of a ?wait=true answer
 WAIT_ERROR_STATUS: dict[str, int] = {**SCAN_ERROR_STATUS, "inference_timeout": 504, "cancelled": 409, "inference_failed": 500,
-                                     "interrupted": 503, "upload_missing": 503}
+                                     "interrupted": 503, "upload_missing": 503, "replica_lost": 503}
 
 
 def _parse_options(raw: bytes | None) -> GenerateOptions:
