@@ -83,10 +83,18 @@ class ModelReplica:
 class RayModel:
     """The job engine's model, decoding on the model deployment's replicas (blocking calls, per job)."""
 
-    def __init__(self, handle: DeploymentHandle, info: ModelInfo, on_result: Callable[[dict], None]) -> None:
+    def __init__(self, handle: DeploymentHandle, on_result: Callable[[dict], None]) -> None:
         self.handle = handle
-        self.info = info
         self._on_result = on_result
+        self._info: ModelInfo | None = None
+
+    @property
+    def info(self) -> ModelInfo:
+        """Asked of a replica on first use (from the model-loading thread, never the event loop)."""
+        if self._info is None:
+            answer = self.handle.info.remote().result()
+            self._info = ModelInfo(name=answer["name"], version=answer["version"])
+        return self._info
 
     def warmup(self) -> None:
         pass  # each replica warms up before it joins the deployment
@@ -141,13 +149,11 @@ class Ingress:
     def __serve_build_asgi_app__(self):
         from .app import create_app
 
-        info = self.model.info.remote().result()
         app = create_app(self.settings, model=None, model_loader=lambda _: ray_model)
         metrics = app.state.graphwrit3r.metrics
         served = Counter("graphwrit3r_replica_jobs", "Jobs each model replica decoded.", ["replica"],
                          registry=metrics.registry)
-        ray_model = RayModel(self.model, ModelInfo(name=info["name"], version=info["version"]),
-                             lambda result: served.labels(result["replica"]).inc())
+        ray_model = RayModel(self.model, lambda result: served.labels(result["replica"]).inc())
         return app
 
     def check_health(self) -> None:
