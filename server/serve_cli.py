@@ -26,6 +26,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--cors-origin", action="append", default=None, dest="cors_origins",
                         help="Allow this browser origin (repeatable; '*' for any).")
     parser.add_argument("--log-level", default=None)
+    parser.add_argument("--ray", action="store_true",
+                        help="Serve through Ray Serve: model replicas behind the same app (graphwrit3r[ray]).")
+    parser.add_argument("--replicas", type=int, default=2, help="With --ray: model replicas (default 2).")
+    parser.add_argument("--ray-address", default=None,
+                        help="With --ray: join this Ray cluster (e.g. auto); default starts a local one.")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -45,6 +50,8 @@ def run(args: argparse.Namespace) -> int:
     from .model_protocol import load_model
 
     configure_logging(settings.log_level)
+    if args.ray:
+        return _run_ray(args, settings)
     try:
         model = load_model(settings.model_dir, settings.device, settings.dtype)
     except (FileNotFoundError, ValueError, OSError) as exc:
@@ -69,4 +76,33 @@ def run(args: argparse.Namespace) -> int:
     config = uvicorn.Config(app, host=settings.host, port=settings.port, log_config=None, access_log=False,
                             timeout_graceful_shutdown=HTTP_DRAIN_S)
     GracefulServer(config).run()
+    return 0
+
+
+def _run_ray(args: argparse.Namespace, settings) -> int:
+    """Start (or join) Ray, deploy the Serve app on settings.host:port, and block until a stop signal."""
+    try:
+        import ray
+        from ray import serve
+
+        from .serve_ray import build_app
+    except ImportError as exc:
+        return report("serve", "ray_unavailable", f"--ray needs the ray extra (pip install 'graphwrit3r[ray]'): {exc}",
+                      EXIT_USAGE)
+    import signal
+    import threading
+
+    ray.init(address=args.ray_address, include_dashboard=False)
+    serve.start(http_options={"host": settings.host, "port": settings.port})
+    overrides = settings.model_dump(mode="json", exclude={"model_dir", "device", "dtype", "host", "port"},
+                                    exclude_defaults=True)
+    serve.run(build_app({"model_dir": str(settings.model_dir) if settings.model_dir else None,
+                         "device": settings.device, "dtype": settings.dtype, "num_replicas": args.replicas,
+                         "max_batch": settings.max_batch, "settings": overrides}), blocking=False)
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    stop.wait()
+    serve.shutdown()
+    ray.shutdown()
     return 0
