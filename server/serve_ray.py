@@ -158,7 +158,10 @@ class Ingress:
 
     def check_health(self) -> None:
         """Serve restarts an ingress whose app is not ready (the same test as /readyz)."""
-        app = getattr(self, "_asgi_app", None) or getattr(self, "_app", None)
+        try:
+            app = self.app  # set by Serve once __serve_build_asgi_app__ returned
+        except Exception:  # not built yet: nothing to judge
+            return
         state = getattr(getattr(app, "state", None), "graphwrit3r", None)
         if state is not None and state.load_error:
             raise RuntimeError(state.load_error)

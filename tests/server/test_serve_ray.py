@@ -81,9 +81,14 @@ def test_thirty_concurrent_uploads_spread_over_both_replicas_none_lost(api, scan
 
 
 def test_kill_9_of_a_busy_replica_reruns_or_fails_its_jobs_never_loses_them(api, scans, cluster):
-    from ray.util.state import list_actors
+    from ray import serve
 
     client, _ = cluster
+    graphs_before = client.get("/v1/scene-graphs", params={"limit": 1}).json()["total"]
+    model = serve.get_deployment_handle("graphwrit3r-model", app_name="default")
+    pids: set[int] = set()
+    while len(pids) < 2:  # the router spreads calls, so both replicas answer soon
+        pids.add(model.info.remote().result()["pid"])
     answers = _upload_all(api, client, scans["spz"][1], 16, 16)
     assert all(r.status_code == 202 for r in answers)
     ids = [r.json()["job_id"] for r in answers]
@@ -91,9 +96,8 @@ def test_kill_9_of_a_busy_replica_reruns_or_fails_its_jobs_never_loses_them(api,
     while not any(client.get(f"/v1/jobs/{i}").json()["status"] == "running" for i in ids):
         assert time.monotonic() < deadline, "no job ever ran"
         time.sleep(0.1)
-    replicas = [a for a in list_actors(filters=[("state", "=", "ALIVE")]) if "graphwrit3r-model" in a.class_name]
-    assert len(replicas) == 2
-    os.kill(replicas[0].pid, signal.SIGKILL)
+    victim = min(pids)
+    os.kill(victim, signal.SIGKILL)
     jobs = [api.wait_for_job(client, i, timeout=600) for i in ids]
     statuses = [j["status"] for j in jobs]
     reruns = sum(j["attempts"] > 1 for j in jobs)
@@ -103,6 +107,6 @@ def test_kill_9_of_a_busy_replica_reruns_or_fails_its_jobs_never_loses_them(api,
     graph_ids = [j["graph_id"] for j in jobs if j["status"] == "succeeded"]
     assert len(set(graph_ids)) == len(graph_ids)  # no job produced two graphs
     page = client.get("/v1/scene-graphs", params={"limit": 1}).json()
-    assert page["total"] == 30 + len(graph_ids)  # the stored graphs are exactly the succeeded jobs
-    print(f"\nkill -9 of replica {replicas[0].pid}: 16 submitted, {len(graph_ids)} completed, {reruns} re-run, "
+    assert page["total"] == graphs_before + len(graph_ids)  # the stored graphs are exactly the succeeded jobs
+    print(f"\nkill -9 of replica pid {victim}: 16 submitted, {len(graph_ids)} completed, {reruns} re-run, "
           f"{len(failed)} failed replica_lost, 0 lost")
