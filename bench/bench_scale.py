@@ -133,7 +133,7 @@ def main() -> None:
         "scaling_efficiency_here": round(efficiency, 2),
         # one replica per GPU: replicas do not share compute there, so the ideal is N x one replica;
         # 'measured' carries this machine's efficiency (2 replicas on 2 shared cores: a lower bound)
-        "projection_jobs_s": {n: {"ideal": round(n * one, 2), "at_measured_efficiency": round(n * one * efficiency, 2)}
+        "projection_jobs_s": {n: {"ideal": round(n * one, 2), "at_measured_efficiency": round(n * one * (efficiency if n > 1 else 1.0), 2)}
                               for n in (1, 2, 4, 8)},
     }
     print(json.dumps(summary, indent=2))
