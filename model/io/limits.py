@@ -22,7 +22,7 @@ class ReadLimits:
     max_decompressed_bytes: int = 4 * GIB  # gzip / zstd output, guards decompression bombs
     max_header_bytes: int = 1 * MIB  # PLY header (text before end_header)
     max_properties: int = 4096  # per PLY element (3DGS with degree-3 SH has 62)
-    max_ascii_bytes: int = 512 * MIB  # ASCII PLY bodies are parsed in memory (several times their size)
+    max_ascii_bytes: int = 512 * MIB  # ASCII PLY bodies are parsed in 256 KiB chunks; this bounds the parse time
 
     def __post_init__(self) -> None:
         for name in ("max_file_bytes", "max_elements", "max_points", "max_decompressed_bytes", "max_header_bytes",

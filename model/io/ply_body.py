@@ -10,6 +10,8 @@ length prefixes, which is only necessary when a needed element comes after them.
 from __future__ import annotations
 
 import os
+import re
+from typing import BinaryIO
 
 import numpy as np
 
@@ -132,57 +134,158 @@ def read_binary_elements(
     return out
 
 
-def _parse_ascii_rows(element: PlyElement, lines: list[bytes]) -> np.ndarray:
-    width = len(element.properties)
-    tokens = b" ".join(lines).split()
-    if len(tokens) != element.count * width:
-        raise scan_error(
-            ScanErrorCode.COUNT_MISMATCH,
-            f"element {element.name!r}: {len(tokens)} values in {len(lines)} rows, expected {width} per row",
-            element=element.name,
-        )
+ASCII_CHUNK_BYTES = 1 << 18  # body text parsed per step: its lines (~8x the text) are the only transient
+MIN_ASCII_ROW_BYTES_PER_VALUE = 2  # one digit and one separator (or the row's newline)
+
+
+class _AsciiLines:
+    """Non-blank body lines read ``chunk_bytes`` at a time, so the body is never held whole."""
+
+    def __init__(self, f: BinaryIO, chunk_bytes: int) -> None:
+        self._f = f
+        self._chunk_bytes = chunk_bytes
+        self._lines: list[str] = []
+        self._pos = 0
+        self._partial = b""
+        self._eof = False
+
+    def _fill(self) -> bool:
+        """Read the next chunk of whole lines; False at end of file."""
+        while self._pos >= len(self._lines) and not self._eof:
+            data = self._f.read(self._chunk_bytes)
+            if not data:
+                self._eof = True
+                data, self._partial = self._partial, b""
+            else:
+                data = self._partial + data
+                cut = data.rfind(b"\n") + 1
+                if cut == 0 and len(data) < 64 * self._chunk_bytes:
+                    self._partial = data  # no newline yet: a long row spans chunks
+                    continue
+                data, self._partial = (data[:cut], data[cut:]) if cut else (data, b"")
+            try:
+                text = data.decode("ascii")
+            except UnicodeDecodeError:
+                raise scan_error(ScanErrorCode.PLY_BODY_INVALID, "ASCII PLY body holds non-ASCII bytes") from None
+            self._lines = [line for line in text.splitlines() if line and not line.isspace()]
+            self._pos = 0
+        return self._pos < len(self._lines)
+
+    def take(self, n: int) -> list[str]:
+        """Up to ``n`` lines from the current chunk (fewer at a chunk or file end; empty at the end)."""
+        if not self._fill():
+            return []
+        batch = self._lines[self._pos : self._pos + n]
+        self._pos += len(batch)
+        return batch
+
+    def more(self) -> bool:
+        return self._fill()
+
+
+def _ascii_parse_dtype(element: PlyElement) -> np.dtype:
+    """Float properties parse as themselves; integer ones as float64, then clip (tools write '255.0')."""
+    return np.dtype([(p.name, "<" + (p.type_code if p.type_code[0] == "f" else "f8")) for p in element.properties])
+
+
+def _parse_ascii_batch(element: PlyElement, lines: list[str], first_row: int) -> np.ndarray:
     try:
-        values = np.array(tokens, dtype=np.bytes_).astype(np.float64).reshape(element.count, width)
-    except ValueError:
+        return np.loadtxt(lines, dtype=_ascii_parse_dtype(element), comments=None, ndmin=1)
+    except ValueError as exc:
+        message = str(exc)
+        if "columns" in message:  # numpy: "the dtype passed requires 3 columns but 4 were found at row 7"
+            found = re.search(r"requires (\d+) columns but (\d+) were found at row (\d+)", message)
+            details: dict[str, object] = {"element": element.name, "expected_values": len(element.properties)}
+            if found:
+                details.update(found_values=int(found[2]), row=first_row + int(found[3]) - 1)  # numpy counts from 1
+            raise scan_error(
+                ScanErrorCode.COUNT_MISMATCH,
+                f"element {element.name!r}: a row has {details.get('found_values', 'a different number of')} "
+                f"values where the header declares {len(element.properties)}"
+                + (f" (row {details['row']}, counting from 0)" if "row" in details else ""),
+                **details,
+            ) from None
         raise scan_error(ScanErrorCode.PLY_BODY_INVALID, f"element {element.name!r} holds a non-numeric value",
                          element=element.name) from None
-    rows = np.empty(element.count, element.dtype(PlyEncoding.ASCII))
-    with np.errstate(invalid="ignore", over="ignore"):
-        for i, prop in enumerate(element.properties):
-            column = values[:, i]
-            if prop.type_code[0] in "iu":
-                info = np.iinfo(np.dtype(prop.type_code))
-                column = np.nan_to_num(np.clip(column, info.min, info.max))
-            rows[prop.name] = column
+
+
+def _read_ascii_rows(element: PlyElement, lines: _AsciiLines, body_bytes: int) -> np.ndarray:
+    """One element's rows, parsed a chunk at a time into a single preallocated array.
+
+    The allocation is bounded by what the body bytes can hold, so a small file cannot claim a
+    huge array; each row must hold exactly the declared number of values (else count_mismatch).
+    """
+    width = max(1, len(element.properties))
+    # an honest row of w values takes at least 2w - 1 bytes plus its newline, so no more rows
+    # than this fit; a count beyond it ends as ply_truncated after the rows that are there
+    # (which may show a wrong-width row first), without allocating for the claim
+    fits = (body_bytes + 1) // (MIN_ASCII_ROW_BYTES_PER_VALUE * width) + 1
+    rows = np.empty(min(element.count, fits), element.dtype(PlyEncoding.ASCII))
+    done = 0
+    while done < element.count:
+        batch = lines.take(min(element.count, len(rows)) - done) if done < len(rows) else []
+        if not batch:
+            raise scan_error(
+                ScanErrorCode.PLY_TRUNCATED,
+                f"element {element.name!r} declares {element.count} rows, only {done} lines remain",
+                element=element.name, declared=element.count, available=done,
+            )
+        parsed = _parse_ascii_batch(element, batch, done)
+        out = rows[done : done + len(batch)]
+        with np.errstate(invalid="ignore", over="ignore"):
+            for prop in element.properties:
+                column = parsed[prop.name]
+                if prop.type_code[0] in "iu":
+                    info = np.iinfo(np.dtype(prop.type_code))
+                    column = np.nan_to_num(np.clip(column, info.min, info.max))
+                out[prop.name] = column
+        done += len(batch)
     return rows
 
 
-def read_ascii_elements(body: bytes, header: PlyHeader, wanted: set[str]) -> dict[str, np.ndarray]:
-    """Structured arrays for the ``wanted`` elements of an ASCII PLY body (one row per line)."""
-    lines = [line for line in body.split(b"\n") if line.strip()]
-    out: dict[str, np.ndarray] = {}
-    cursor = 0
-    remaining = set(wanted) & {e.name for e in header.elements}
-    for index, element in enumerate(header.elements):
-        if not remaining:
-            break
-        if cursor + element.count > len(lines):
+def _skip_ascii_rows(element: PlyElement, lines: _AsciiLines) -> None:
+    left = element.count
+    while left:
+        batch = lines.take(left)
+        if not batch:
             raise scan_error(
                 ScanErrorCode.PLY_TRUNCATED,
-                f"element {element.name!r} declares {element.count} rows, only {len(lines) - cursor} lines remain",
-                element=element.name, declared=element.count, available=len(lines) - cursor,
+                f"element {element.name!r} declares {element.count} rows, only {element.count - left} lines remain",
+                element=element.name, declared=element.count, available=element.count - left,
             )
-        if element.name in remaining:
+        left -= len(batch)
+
+
+def read_ascii_elements(path: str | os.PathLike, header: PlyHeader, wanted: set[str], file_size: int,
+                        chunk_bytes: int = ASCII_CHUNK_BYTES) -> dict[str, np.ndarray]:
+    """Structured arrays for the ``wanted`` elements of an ASCII PLY body (one row per line).
+
+    The body is read ``chunk_bytes`` at a time, so memory is the output rows plus one chunk's
+    lines, not a multiple of the file size.
+    """
+    out: dict[str, np.ndarray] = {}
+    remaining = set(wanted) & {e.name for e in header.elements}
+    body_bytes = max(0, file_size - header.header_bytes)
+    with open(path, "rb") as f:
+        f.seek(header.header_bytes)
+        lines = _AsciiLines(f, chunk_bytes)
+        for index, element in enumerate(header.elements):
+            if not remaining:
+                break
+            if element.name not in remaining:
+                _skip_ascii_rows(element, lines)
+                continue
             if element.has_lists:
                 raise _list_in_needed(element)
-            out[element.name] = _parse_ascii_rows(element, lines[cursor : cursor + element.count])
+            out[element.name] = _read_ascii_rows(element, lines, body_bytes)
             remaining.discard(element.name)
-            if index == len(header.elements) - 1 and cursor + element.count < len(lines):
-                extra = len(lines) - cursor - element.count
+            if index == len(header.elements) - 1 and lines.more():
+                extra = 0
+                while batch := lines.take(1 << 30):
+                    extra += len(batch)
                 raise scan_error(
                     ScanErrorCode.COUNT_MISMATCH,
                     f"{extra} lines follow the declared {element.count} {element.name!r} rows",
                     element=element.name, declared=element.count, extra_lines=extra,
                 )
-        cursor += element.count
     return out

@@ -93,17 +93,15 @@ def _ply_header(path: Path, size: int, limits: ReadLimits) -> PlyHeader:
     return parse_ply_header(_read_head(path, min(size, limits.max_header_bytes)), limits)
 
 
-def detect_format(path: str | os.PathLike, *, limits: ReadLimits | None = None) -> str:
-    """One of ``ply_point_cloud``, ``ply_3dgs``, ``ply_supersplat``, ``splat``, ``spz``; else
-    ``ScanFormatError("unknown_format")`` (or the PLY header's own error for a broken PLY)."""
-    limits = limits or DEFAULT_LIMITS
-    path = Path(path)
+def _sniff(path: Path, limits: ReadLimits) -> tuple[str, int, PlyHeader | None]:
+    """Format, size and (for PLY) the parsed header: the header is parsed here once and handed on."""
     size = _file_size(path, limits)
     head = _read_head(path, SPLAT_SNIFF_RECORDS * SPLAT_RECORD.itemsize)
     if head.startswith(b"ply"):
-        return classify_ply(_ply_header(path, size, limits))
+        header = _ply_header(path, size, limits)
+        return classify_ply(header), size, header
     if head.startswith(SPZ_MAGIC_BYTES):
-        return FORMAT_SPZ
+        return FORMAT_SPZ, size, None
     if head.startswith(GZIP_MAGIC):
         try:
             inner = gunzip_bounded(head, limits.max_decompressed_bytes, prefix_only=4,
@@ -111,16 +109,21 @@ def detect_format(path: str | os.PathLike, *, limits: ReadLimits | None = None) 
         except ScanFormatError:
             inner = b""
         if inner.startswith(SPZ_MAGIC_BYTES):
-            return FORMAT_SPZ
+            return FORMAT_SPZ, size, None
         raise scan_error(ScanErrorCode.UNKNOWN_FORMAT, "gzip file that does not hold an SPZ payload")
     if _looks_like_splat(head, size, path.suffix.lower()):
-        return FORMAT_SPLAT
+        return FORMAT_SPLAT, size, None
     raise scan_error(ScanErrorCode.UNKNOWN_FORMAT,
                      "content matches no supported format (PLY, .splat, .spz)", size=size)
 
 
-def _read_ply(path: Path, size: int, fmt: str, limits: ReadLimits) -> PointCloud | GaussianSplat:
-    header = _ply_header(path, size, limits)
+def detect_format(path: str | os.PathLike, *, limits: ReadLimits | None = None) -> str:
+    """One of ``ply_point_cloud``, ``ply_3dgs``, ``ply_supersplat``, ``splat``, ``spz``; else
+    ``ScanFormatError("unknown_format")`` (or the PLY header's own error for a broken PLY)."""
+    return _sniff(Path(path), limits or DEFAULT_LIMITS)[0]
+
+
+def _read_ply(path: Path, size: int, fmt: str, header: PlyHeader, limits: ReadLimits) -> PointCloud | GaussianSplat:
     wanted = needed_elements(fmt)
     missing = [name for name in wanted if header.element(name) is None]
     if missing:
@@ -130,8 +133,7 @@ def _read_ply(path: Path, size: int, fmt: str, limits: ReadLimits) -> PointCloud
             raise scan_error(ScanErrorCode.FILE_TOO_LARGE,
                              f"ASCII PLY of {size} bytes exceeds the ASCII limit of {limits.max_ascii_bytes}",
                              size=size, limit=limits.max_ascii_bytes)
-        body = _read_head(path, size)[header.header_bytes :]
-        elements = read_ascii_elements(body, header, wanted)
+        elements = read_ascii_elements(path, header, wanted, size)
     else:
         elements = read_binary_elements(path, header, wanted, size)
     if fmt == FORMAT_PLY_SUPERSPLAT:
@@ -153,14 +155,19 @@ def _read_compressed_splats(path: Path, size: int, fmt: str, limits: ReadLimits)
 def read_scan(path: str | os.PathLike, *, limits: ReadLimits | None = None) -> PointCloud | GaussianSplat:
     """Read any supported scan, cleaned (non-finite rows dropped, downsampled beyond
     ``limits.max_points``) with ``report`` filled. Raises only ``ScanFormatError``."""
-    limits = limits or DEFAULT_LIMITS
-    path = Path(path)
+    return _read(Path(path), limits or DEFAULT_LIMITS, None)
+
+
+def _read(path: Path, limits: ReadLimits, modality: Modality | None) -> PointCloud | GaussianSplat:
     fmt = "unknown"
     try:
-        fmt = detect_format(path, limits=limits)
-        size = _file_size(path, limits)
-        if fmt.startswith("ply"):
-            scan = _read_ply(path, size, fmt, limits)
+        fmt, size, header = _sniff(path, limits)
+        if modality is not None and FORMAT_MODALITY[fmt] != modality:
+            raise scan_error(ScanErrorCode.WRONG_MODALITY,
+                             f"expected {modality.value} but the file is {fmt} ({FORMAT_MODALITY[fmt].value})",
+                             format=fmt, expected=modality.value)
+        if header is not None:
+            scan = _read_ply(path, size, fmt, header, limits)
         else:
             scan = _read_compressed_splats(path, size, fmt, limits)
     except ScanFormatError:
@@ -175,20 +182,11 @@ def read_scan(path: str | os.PathLike, *, limits: ReadLimits | None = None) -> P
     return clean_scan(scan, limits.max_points)
 
 
-def _expect(path: str | os.PathLike, modality: Modality, limits: ReadLimits | None) -> PointCloud | GaussianSplat:
-    fmt = detect_format(path, limits=limits)
-    if FORMAT_MODALITY[fmt] != modality:
-        raise scan_error(ScanErrorCode.WRONG_MODALITY,
-                         f"expected {modality.value} but the file is {fmt} ({FORMAT_MODALITY[fmt].value})",
-                         format=fmt, expected=modality.value)
-    return read_scan(path, limits=limits)
-
-
 def read_point_cloud(path: str | os.PathLike, *, limits: ReadLimits | None = None) -> PointCloud:
     """Like :func:`read_scan` but raises ``wrong_modality`` for splat files."""
-    return _expect(path, Modality.POINT_CLOUD, limits)  # type: ignore[return-value]
+    return _read(Path(path), limits or DEFAULT_LIMITS, Modality.POINT_CLOUD)  # type: ignore[return-value]
 
 
 def read_gaussians(path: str | os.PathLike, *, limits: ReadLimits | None = None) -> GaussianSplat:
     """Like :func:`read_scan` but raises ``wrong_modality`` for point-cloud PLYs."""
-    return _expect(path, Modality.GAUSSIANS, limits)  # type: ignore[return-value]
+    return _read(Path(path), limits or DEFAULT_LIMITS, Modality.GAUSSIANS)  # type: ignore[return-value]
