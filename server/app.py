@@ -16,6 +16,7 @@ from fastapi.staticfiles import StaticFiles
 
 from graphwrit3r import __version__
 
+from .auth import DocsAuthMiddleware
 from .body_limit import BodyLimitMiddleware
 from .docs import install_offline_docs
 from .errors import install_error_handlers
@@ -88,7 +89,7 @@ def create_app(
         finally:
             state.ready = False
             await asyncio.to_thread(loader_thread.join)
-            await asyncio.to_thread(state.jobs.shutdown, settings.shutdown_grace_s)
+            await asyncio.to_thread(state.jobs.shutdown, state.remaining_grace_s())
             state.storage.close()
             log.info("server stopped")
 
@@ -121,6 +122,8 @@ def create_app(
             allow_headers=["*"],
             expose_headers=["Location", "Retry-After", "X-Request-ID"],
         )
+    if settings.docs_require_auth and settings.auth_enabled:
+        app.add_middleware(DocsAuthMiddleware, keys=settings.api_keys)
     app.add_middleware(GZipMiddleware, minimum_size=settings.gzip_min_bytes)
     app.add_middleware(RequestContextMiddleware, metrics=state.metrics)
     app.add_middleware(HeadAsGetMiddleware)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import logging
 from typing import Any
 
-from fastapi import FastAPI, Request
+from fastapi import FastAPI, Request, Response
 from fastapi.exceptions import RequestValidationError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
@@ -30,6 +30,7 @@ STATUS_CODES: dict[int, str] = {
     404: "not_found",
     405: "method_not_allowed",
     406: "not_acceptable",
+    408: "request_timeout",
     409: "conflict",
     413: "payload_too_large",
     415: "unsupported_media_type",
@@ -66,6 +67,14 @@ class ApiError(Exception):
 
     def info(self) -> ErrorInfo:
         return ErrorInfo(code=self.code, message=self.message, details=_jsonable(self.details))
+
+
+class UploadAborted(Exception):
+    """The client went away before its upload ended: logged as a client abort (499), not a server error."""
+
+    def __init__(self, received: int) -> None:
+        super().__init__(f"client disconnected after {received} bytes")
+        self.received = received
 
 
 def scan_error_to_api(exc: ScanFormatError) -> ApiError:
@@ -113,6 +122,15 @@ async def _http_error(_: Request, exc: StarletteHTTPException) -> FastJSONRespon
     return error_response(exc.status_code, ErrorInfo(code=code, message=message), dict(exc.headers or {}))
 
 
+CLIENT_CLOSED_REQUEST = 499  # nginx's status for a client that went away: counted, never sent
+
+
+async def _client_gone(_: Request, exc: UploadAborted) -> Response:
+    """Not a server error: INFO, and 499 in the access log and metrics (the client reads nothing)."""
+    log.info("client disconnected during the upload", extra={"received_bytes": exc.received})
+    return Response(status_code=CLIENT_CLOSED_REQUEST)
+
+
 async def _unexpected(_: Request, exc: Exception) -> FastJSONResponse:
     log.exception("unhandled error", exc_info=exc)
     return error_response(500, ErrorInfo(code="internal_error", message="internal server error"))
@@ -123,6 +141,7 @@ def install_error_handlers(app: FastAPI) -> None:
     app.add_exception_handler(ScanFormatError, _scan_error)  # type: ignore[arg-type]
     app.add_exception_handler(RequestValidationError, _validation_error)  # type: ignore[arg-type]
     app.add_exception_handler(StarletteHTTPException, _http_error)  # type: ignore[arg-type]
+    app.add_exception_handler(UploadAborted, _client_gone)  # type: ignore[arg-type]
     app.add_exception_handler(Exception, _unexpected)
 
 

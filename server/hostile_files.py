@@ -65,3 +65,22 @@ def ply_ascii_wrong_width(rows: int = 50) -> bytes:
     body = b"".join(b"%d 1 2 9\n" % i for i in range(rows))
     return b"ply\nformat ascii 1.0\nelement vertex %d\nproperty float x\nproperty float y\nproperty float z\n" \
         b"end_header\n" % rows + body
+
+
+def ply_ascii_cloud(points: int, seed: int = 0) -> bytes:
+    """A valid ASCII PLY point cloud with colours (about 40 bytes a row): the old reader held ~25x it."""
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    xyz = rng.random((points, 3)) * 4
+    rgb = rng.integers(0, 256, (points, 3))
+    rows = "".join(f"{x:.6f} {y:.6f} {z:.6f} {r} {g} {b}\n" for (x, y, z), (r, g, b) in zip(xyz, rgb, strict=True))
+    header = (f"ply\nformat ascii 1.0\nelement vertex {points}\nproperty float x\nproperty float y\n"
+              "property float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n")
+    return (header + rows).encode()
+
+
+def multipart_head(boundary: str, field: str, filename: str) -> bytes:
+    """The start of a multipart body up to a file part's data, for uploads sent by hand over a socket."""
+    return (f"--{boundary}\r\nContent-Disposition: form-data; name=\"{field}\"; filename=\"{filename}\"\r\n"
+            "Content-Type: application/octet-stream\r\n\r\n").encode()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextvars
 import logging
+import os
 import sys
 from datetime import UTC, datetime
 from typing import Any
@@ -34,8 +35,18 @@ class JsonFormatter(logging.Formatter):
         return orjson.dumps(entry, default=str).decode()
 
 
+QUIET_LIBRARIES = ("python_multipart", "multipart", "transformers", "huggingface_hub", "urllib3", "filelock")
+PROGRESS_BAR_OFF = {"TQDM_DISABLE": "1", "HF_HUB_DISABLE_PROGRESS_BARS": "1", "TRANSFORMERS_NO_ADVISORY_WARNINGS": "1"}
+
+
 def configure_logging(level: str) -> None:
-    """Route the server's and uvicorn's loggers through one JSON handler on stderr."""
+    """Make every line on stderr one JSON object, so log shippers never see a stray text line.
+
+    The server's and uvicorn's loggers get the JSON handler; so does the root logger, which
+    catches what libraries log (python-multipart, transformers) and, via ``captureWarnings``,
+    Python warnings (numpy's among them). Progress bars (tqdm, from the Hugging Face stack) are
+    switched off rather than logged, since they redraw one line many times.
+    """
     handler = logging.StreamHandler(sys.stderr)
     handler.setFormatter(JsonFormatter())
     for name in ("graphwrit3r", "uvicorn", "uvicorn.error", "uvicorn.access"):
@@ -43,3 +54,25 @@ def configure_logging(level: str) -> None:
         logger.handlers = [handler]
         logger.setLevel(level)
         logger.propagate = False
+    root = logging.getLogger()
+    root.handlers = [handler]
+    root.setLevel(logging.WARNING)
+    for name in QUIET_LIBRARIES:  # libraries keep their warnings, through the root's JSON handler
+        logger = logging.getLogger(name)
+        logger.handlers = []
+        logger.propagate = True
+    logging.captureWarnings(True)
+    for key, value in PROGRESS_BAR_OFF.items():
+        os.environ.setdefault(key, value)
+    _route_transformers_logging()
+
+
+def _route_transformers_logging() -> None:
+    """transformers gives its logger a plain-text stderr handler on first use; send it to the root."""
+    try:
+        from transformers.utils import logging as hf_logging
+    except ImportError:  # a model back-end without transformers
+        return
+    hf_logging.disable_default_handler()
+    hf_logging.enable_propagation()
+    hf_logging.disable_progress_bar()

@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import threading
+import time
 from pathlib import Path
 
 from pydantic import ValidationError
 
 from graphwrit3r.cli_output import EXIT_BAD_INPUT, EXIT_USAGE, report
 
-HTTP_DRAIN_S = 5  # open connections get this long after a stop signal; in-flight jobs get shutdown_grace_s
+HTTP_DRAIN_S = 5  # open connections get this long once listening stops; in-flight jobs get shutdown_grace_s
+DRAIN_POLL_S = 0.05
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -59,14 +62,32 @@ def run(args: argparse.Namespace) -> int:
     app = create_app(settings, model=model)
     state = app.state.graphwrit3r
 
+    from .http_protocol import MAX_REQUEST_HEAD_BYTES, JsonErrorH11Protocol
+
     class GracefulServer(uvicorn.Server):
-        """On a stop signal, first refuse new work and end event streams, then let uvicorn drain."""
+        """On a stop signal, refuse new work and end event streams, but keep listening while jobs
+        run (up to ``shutdown_grace_s``): a new upload then gets ``503 shutting_down`` with
+        Retry-After instead of a refused connection, and clients can still fetch results. Then
+        uvicorn stops listening and drains. A second signal stops at once."""
+
+        draining = False
 
         def handle_exit(self, sig: int, frame: object) -> None:
+            if self.draining:
+                super().handle_exit(sig, frame)
+                return
+            self.draining = True
             state.begin_shutdown()
+            threading.Thread(target=self._exit_when_drained, args=(sig, frame), name="graphwrit3r-drain",
+                             daemon=True).start()
+
+        def _exit_when_drained(self, sig: int, frame: object) -> None:
+            while state.jobs is not None and state.jobs.running_count and time.monotonic() < state.shutdown_deadline:
+                time.sleep(DRAIN_POLL_S)
             super().handle_exit(sig, frame)
 
     config = uvicorn.Config(app, host=settings.host, port=settings.port, log_config=None, access_log=False,
-                            timeout_graceful_shutdown=HTTP_DRAIN_S)
+                            timeout_graceful_shutdown=HTTP_DRAIN_S, http=JsonErrorH11Protocol,
+                            h11_max_incomplete_event_size=MAX_REQUEST_HEAD_BYTES)
     GracefulServer(config).run()
     return 0

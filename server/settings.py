@@ -34,6 +34,9 @@ class ServerSettings(BaseSettings):
     port: int = Field(default=8000, ge=0, le=65535)
     cors_origins: list[str] = Field(default_factory=list, description="Allowed browser origins; ['*'] = any.")
     api_keys: list[str] = Field(default_factory=list, description="Auth is on when non-empty.")
+    docs_require_auth: bool = Field(
+        default=False, description="With API keys on, /docs, /redoc and /openapi.json need a key too.",
+    )
     # storage
     data_dir: Path = Path("graphwrit3r-data")
     retain_uploads: bool = Field(default=False, description="Keep uploaded scans after processing.")
@@ -45,6 +48,10 @@ class ServerSettings(BaseSettings):
         default=2, ge=1, description="Uploads parsed at the same time; more wait up to read_wait_s, then get 503."
     )
     read_wait_s: float = Field(default=10.0, ge=0, description="How long an upload waits for a read slot.")
+    body_timeout_s: float = Field(
+        default=60.0, gt=0, description="Longest wait for the next piece of an upload body; past it 408 body_timeout"
+        " and the connection is closed.",
+    )
     max_import_bytes: int = Field(default=32 * MiB, ge=1)
     max_queue: int = Field(default=16, ge=1, description="Queued jobs beyond which uploads get 503.")
     concurrency: int = Field(default=1, ge=1, le=64, description="Jobs decoded at the same time.")
@@ -59,7 +66,10 @@ class ServerSettings(BaseSettings):
     max_page_size: int = Field(default=100, ge=1)
     max_search_graphs: int = Field(default=10_000, ge=1, description="Graphs one /v1/search looks at.")
     max_attempts: int = Field(default=2, ge=1, description="Restarts a job survives before it is failed.")
-    shutdown_grace_s: float = Field(default=30.0, ge=0, description="Time in-flight jobs get to finish.")
+    shutdown_grace_s: float = Field(
+        default=30.0, ge=0, description="Time in-flight jobs get to finish after a stop signal; meanwhile the"
+        " server keeps listening and new uploads get 503 shutting_down.",
+    )
     prepared_cache_bytes: int = Field(
         default=256 * MiB, ge=0, description="Scans read at upload kept in memory for the worker."
     )

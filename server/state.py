@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -28,9 +29,17 @@ class ServerState:
     ready: bool = False
     load_error: str | None = field(default=None)
     query_engine: Any = None  # graphwrit3r.model.query.QueryEngine, built on first query
+    shutdown_deadline: float = float("inf")  # monotonic time by which in-flight jobs must be done
+
+    def remaining_grace_s(self) -> float:
+        """What is left of ``shutdown_grace_s`` since the stop signal (all of it without one)."""
+        if self.shutdown_deadline == float("inf"):
+            return self.settings.shutdown_grace_s
+        return max(0.0, self.shutdown_deadline - time.monotonic())
 
     def begin_shutdown(self) -> None:
         """Called on SIGTERM/SIGINT, before connections drain: no new work, event streams end."""
+        self.shutdown_deadline = min(self.shutdown_deadline, time.monotonic() + self.settings.shutdown_grace_s)
         self.ready = False
         if self.jobs is not None:
             self.jobs.stop_accepting()

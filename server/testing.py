@@ -16,7 +16,8 @@ from pathlib import Path
 
 import httpx
 
-READY_TIMEOUT_S = 90.0
+READY_CPU_S = 90.0  # CPU seconds the server may spend getting ready (about 10 on an idle 2-core machine)
+READY_WALL_S = 900.0  # and wall seconds, for a machine so loaded that the server barely runs
 
 
 def free_port() -> int:
@@ -81,19 +82,39 @@ def start_server(checkpoint: Path, data_dir: Path, env: dict[str, str] | None = 
     return server
 
 
+def cpu_seconds(pid: int) -> float | None:
+    """User + system CPU time of a process (Linux ``/proc``; None elsewhere)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def wait_until_ready(server: ServerProcess) -> None:
-    deadline = time.monotonic() + READY_TIMEOUT_S
-    while time.monotonic() < deadline:
+    """Wait for /readyz = 200, charging the server's own CPU time rather than the wall clock.
+
+    Start-up is CPU-bound (importing torch and transformers, building the model: ~10 CPU s). On a
+    machine shared with a training run the process may get a few percent of a core, so a wall-clock
+    limit failed healthy servers after 90 s; a CPU budget fails only a server that is really stuck
+    working, and the wall limit only one that makes no progress at all.
+    """
+    started = time.monotonic()
+    while True:
         if server.process.poll() is not None:
             raise RuntimeError(f"server exited with {server.process.returncode}:\n{server.log()[-4000:]}")
         try:
-            if httpx.get(f"{server.url}/readyz", timeout=2).status_code == 200:
+            if httpx.get(f"{server.url}/readyz", timeout=5).status_code == 200:
                 return
         except httpx.HTTPError:
             pass
-        time.sleep(0.2)
+        used = cpu_seconds(server.process.pid)
+        waited = time.monotonic() - started
+        if (used if used is not None else waited) > READY_CPU_S or waited > READY_WALL_S:
+            break
+        time.sleep(0.1)
     server.stop(signal.SIGKILL)
-    raise RuntimeError(f"server not ready in {READY_TIMEOUT_S} s:\n{server.log()[-4000:]}")
+    raise RuntimeError(f"server not ready after {waited:.0f} s ({used} CPU s):\n{server.log()[-4000:]}")
 
 
 class ThreadedServer:
@@ -109,8 +130,11 @@ class ThreadedServer:
 
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
+        from .http_protocol import MAX_REQUEST_HEAD_BYTES, JsonErrorH11Protocol
+
         config = uvicorn.Config(app, host="127.0.0.1", port=self.port, log_config=None, access_log=False,
-                                lifespan="on", timeout_graceful_shutdown=2)
+                                lifespan="on", timeout_graceful_shutdown=2, http=JsonErrorH11Protocol,
+                                h11_max_incomplete_event_size=MAX_REQUEST_HEAD_BYTES)
         self._server = uvicorn.Server(config)
         self._thread = threading.Thread(target=self._server.run, name=f"uvicorn-{self.port}", daemon=True)
         self._ready_path = ready_path

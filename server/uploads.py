@@ -6,6 +6,7 @@ chunk by chunk, writes each scan part to its own file, and stops at the first by
 
 from __future__ import annotations
 
+import asyncio
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -13,9 +14,9 @@ from typing import BinaryIO
 
 from python_multipart.multipart import MultipartParseError, MultipartParser, parse_options_header
 from starlette.concurrency import run_in_threadpool
-from starlette.requests import Request
+from starlette.requests import ClientDisconnect, Request
 
-from .errors import ApiError
+from .errors import ApiError, UploadAborted
 from .storage.base import UploadedFile
 
 SCAN_FIELDS = ("point_cloud", "gaussians")
@@ -122,10 +123,33 @@ class _PartSink:
         return paths
 
 
+async def _chunks(request: Request, idle_timeout_s: float):
+    """The body's chunks; 408 ``body_timeout`` when the next one takes longer than ``idle_timeout_s``.
+
+    Uvicorn has no body-read timeout of its own, so a client that stops sending would otherwise
+    hold the connection (and its partial file) for ever.
+    """
+    stream = request.stream().__aiter__()
+    while True:
+        try:
+            yield await asyncio.wait_for(anext(stream), idle_timeout_s)
+        except StopAsyncIteration:
+            return
+        except TimeoutError:
+            raise ApiError(408, "body_timeout", f"no upload data arrived for {idle_timeout_s:g} s; the upload was "
+                           "cut off", {"body_timeout_s": idle_timeout_s},
+                           headers={"Connection": "close"}) from None
+
+
 async def receive_upload(
-    request: Request, dest_dir: Path, prefix: str, max_bytes: int, max_options_bytes: int
+    request: Request, dest_dir: Path, prefix: str, max_bytes: int, max_options_bytes: int,
+    body_timeout_s: float = 60.0,
 ) -> ParsedUpload:
-    """Parse ``multipart/form-data`` from the request stream; 413 as soon as ``max_bytes`` is passed."""
+    """Parse ``multipart/form-data`` from the request stream; 413 as soon as ``max_bytes`` is passed.
+
+    A client that disconnects raises :class:`UploadAborted`; one that stalls for ``body_timeout_s``
+    gets 408 ``body_timeout``. Either way the partial files are removed.
+    """
     content_type, params = parse_options_header(request.headers.get("content-type", ""))
     if content_type != b"multipart/form-data" or not params.get(b"boundary"):
         raise ApiError(415, "unsupported_media_type", "send the scans as multipart/form-data",
@@ -139,7 +163,7 @@ async def receive_upload(
     parser = MultipartParser(params[b"boundary"], sink.callbacks())
     received, pending = 0, bytearray()
     try:
-        async for chunk in request.stream():
+        async for chunk in _chunks(request, body_timeout_s):
             received += len(chunk)
             if received > max_bytes:
                 raise ApiError(413, "file_too_large", f"upload exceeds the {max_bytes}-byte limit",
@@ -157,6 +181,10 @@ async def receive_upload(
         sink.close()
         _remove(sink.written_paths())
         raise ApiError(422, "malformed_multipart", f"could not parse the multipart body: {exc}") from None
+    except ClientDisconnect:
+        sink.close()
+        _remove(sink.written_paths())
+        raise UploadAborted(received) from None
     except BaseException:
         sink.close()
         _remove(sink.written_paths())

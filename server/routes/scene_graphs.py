@@ -93,7 +93,7 @@ def _discard(files: list[UploadedFile]) -> None:
     responses={
         200: {"model": SceneGraph, "description": "the finished graph (`?wait=true`)"},
         202: {"model": JobAccepted, "description": "queued (or, with `?wait=true`, still running at the timeout)"},
-        **error_responses(401, 406, 409, 413, 415, 422, 500, 503, 504),
+        **error_responses(401, 406, 408, 409, 413, 415, 422, 500, 503, 504),
     },
 )
 async def create_scene_graph(
@@ -105,8 +105,10 @@ async def create_scene_graph(
     state: ServerState = get_state(request)
     settings = state.settings
     job_id = uuid.uuid4().hex
+    jobs.check_accepting()  # a draining or full server says so before taking the body
     upload = await receive_upload(
-        request, settings.uploads_dir, job_id, settings.max_upload_bytes, settings.max_options_bytes
+        request, settings.uploads_dir, job_id, settings.max_upload_bytes, settings.max_options_bytes,
+        settings.body_timeout_s,
     )
     try:
         if not upload.files:
