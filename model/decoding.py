@@ -395,6 +395,8 @@ def decode(
 
 def _decode(llm, gtok, requests, pad_token_id, should_stop, progress_every, static_kv):
     states = [_SceneState(i, r, gtok) for i, r in enumerate(requests)]
+    if should_stop is not None and should_stop():  # compiling big grammars and the prefill take a while too
+        raise GenerationCancelled("generation cancelled")
     batch = len(states)
     embed = llm.get_input_embeddings()
     device = embed.weight.device

@@ -11,7 +11,14 @@ import torch
 
 from graphwrit3r.model.alignment import YawAlignment, scan_alignment
 from graphwrit3r.model.checkpoint import default_model_dir, load_checkpoint, save_checkpoint
-from graphwrit3r.model.decoding import DecodeEvent, DecodeRequest, DecodeResult, GrammarTokenizer, decode
+from graphwrit3r.model.decoding import (
+    DecodeEvent,
+    DecodeRequest,
+    DecodeResult,
+    GenerationCancelled,
+    GrammarTokenizer,
+    decode,
+)
 from graphwrit3r.model.duplicates import DuplicateMerger, merge_duplicates
 from graphwrit3r.model.grammar import BinVocabulary
 from graphwrit3r.model.grounding.scene import SceneGrounding
@@ -145,6 +152,7 @@ class GraphWriter:
             for r, o in zip(requests, options, strict=True)
         ]
         groundings = [_grounding(scene, o) for scene, o in zip(prepared, options, strict=True)]
+        _stop_if_asked(should_stop)  # a cancel during voxelizing or encoding need not wait for the first decode step
         t_vox = time.perf_counter()
         for i in range(len(requests)):
             yield DecodeEvent("stage", {"stage": "encode"}, i)
@@ -165,6 +173,7 @@ class GraphWriter:
                     opt = opt.model_copy(update={"max_relationships": 0})
                 end_objects = partial(merger.runaway, opt.max_repeats)
                 first_pass.append(DecodeRequest(self.prompt.embeds(self.model, tokens, given), opt, given, end_objects))
+        _stop_if_asked(should_stop)
         t_enc = time.perf_counter()
         for i in range(len(requests)):
             yield DecodeEvent("stage", {"stage": "decode"}, i)
@@ -414,3 +423,8 @@ def _joined(objects: DecodeResult, relationships: DecodeResult) -> DecodeResult:
 def _merge_iou(options: GenerateOptions) -> float | None:
     """Given objects (relation-only mode) are the user's and are never merged; repeated edges still are."""
     return None if options.objects is not None else options.merge_iou
+
+
+def _stop_if_asked(should_stop: Callable[[], bool] | None) -> None:
+    if should_stop is not None and should_stop():
+        raise GenerationCancelled("generation cancelled")

@@ -207,8 +207,8 @@ class JobService:
         try:
             return read_uploads(self.reader, files)
         finally:
+            release_free_memory()  # before the slot is free: the next read must not stack on unreturned pages
             self._read_slots.release()
-            release_free_memory()
 
     def _refuse_if_full(self) -> None:
         if self._stopping:

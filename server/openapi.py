@@ -6,6 +6,8 @@
   ``Readiness`` body, as documented there): FastAPI documents its own 422 body
   (``HTTPValidationError``) wherever a route has parameters, but our handlers answer with ours.
 * Every error response and the main success responses carry a realistic example.
+* The upload's ``options`` part is described by the real ``GenerateOptions`` schema (sent as a
+  JSON part), not as a string, so generated clients and property-based tests send real options.
 """
 
 from __future__ import annotations
@@ -110,6 +112,17 @@ def _drop_unused_validation_schemas(spec: dict[str, Any]) -> None:
             schemas.pop(name, None)
 
 
+def _add_options_schema(spec: dict[str, Any]) -> None:
+    """``GenerateOptions`` and the models it uses, as components (no route takes it as a body)."""
+    from graphwrit3r.schemas.options import GenerateOptions
+
+    schema = GenerateOptions.model_json_schema(ref_template="#/components/schemas/{model}")
+    schemas = spec.setdefault("components", {}).setdefault("schemas", {})
+    for name, definition in schema.pop("$defs", {}).items():
+        schemas.setdefault(name, definition)
+    schemas["GenerateOptions"] = schema
+
+
 def truthful_openapi(app: FastAPI) -> dict[str, Any]:
     """Build (once) and cache the document; install with ``app.openapi = lambda: truthful_openapi(app)``."""
     if app.openapi_schema is not None:
@@ -120,5 +133,6 @@ def truthful_openapi(app: FastAPI) -> dict[str, Any]:
             if re.fullmatch(r"get|put|post|delete|patch|head|options", method):
                 _fix_operation(operation)
     _drop_unused_validation_schemas(spec)
+    _add_options_schema(spec)
     app.openapi_schema = spec
     return spec

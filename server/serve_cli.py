@@ -48,6 +48,9 @@ def run(args: argparse.Namespace) -> int:
     from .model_protocol import load_model
 
     configure_logging(settings.log_level)
+    from graphwrit3r.model.memory import map_large_blocks
+
+    map_large_blocks()  # concurrent reads must not stack unreturned arena pages (docs/hardening.md)
     try:
         model = load_model(settings.model_dir, settings.device, settings.dtype)
     except (FileNotFoundError, ValueError, OSError) as exc:

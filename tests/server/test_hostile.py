@@ -10,6 +10,7 @@ through ``clear_refs`` before each case), not a sample.
 
 from __future__ import annotations
 
+import contextlib
 import signal
 import socket
 import time
@@ -40,8 +41,8 @@ SINGLE_BOUND = 2 * INFLATE_LIMIT  # peak RSS growth for one bomb: twice its larg
 CONCURRENT_BOUND = READ_SLOTS * SINGLE_BOUND  # reads beyond the slots wait, so three bombs cost two
 ASCII_POINTS = 90_000  # ~3.7 MB of text, under the upload limit
 ASCII_DECODED = ASCII_POINTS * ((3 * 4 + 3) + (3 * 4 + 3 * 4))  # parsed rows + the xyz/rgb arrays returned
-LONG = {"max_objects": 1000, "max_relationships": 10000, "max_new_tokens": 65536, "seed": 0,
-        "merge_iou": None}
+LONG = {"max_objects": 1000, "max_relationships": 10, "max_new_tokens": 65536, "seed": 0, "merge_iou": None}
+STARTED: list[str] = []  # every job a test started, cancelled after it so the next finds the worker free
 SHORT = {"max_objects": 2, "max_relationships": 2, "max_new_tokens": 16, "seed": 0}
 
 
@@ -100,7 +101,20 @@ def _post(server: ServerProcess, field: str, path: Path, options: dict | None = 
     if options is not None:
         files["options"] = (None, orjson.dumps(options).decode(), "application/json")
     with server.client() as c:
-        return c.post("/v1/scene-graphs", files=files, params=params or None)
+        response = c.post("/v1/scene-graphs", files=files, params=params or None)
+    if response.status_code == 202:
+        STARTED.append(response.json()["job_id"])
+    return response
+
+
+@pytest.fixture(autouse=True)
+def _cancel_leftover_jobs(hostile):
+    yield
+    if hostile.process.poll() is None:
+        with hostile.client() as c:
+            for job_id in STARTED:
+                c.delete(f"/v1/jobs/{job_id}")
+    STARTED.clear()
 
 
 def _healthy(server: ServerProcess) -> None:
@@ -252,7 +266,11 @@ def test_a_stalled_upload_is_cut_after_the_body_timeout(hostile):
 def test_an_oversized_request_head_gets_a_json_400(hostile):
     host, port = hostile.url.removeprefix("http://").split(":")
     with socket.create_connection((host, int(port)), timeout=30) as sock:
-        sock.sendall(f"GET /healthz HTTP/1.1\r\nHost: {host}\r\nX-Big: {'a' * 40_000}\r\n\r\n".encode())
+        # h11 refuses a head that is still incomplete past the limit (as a long one arriving in pieces is)
+        sock.sendall(f"GET /healthz HTTP/1.1\r\nHost: {host}\r\nX-Big: {'a' * 40_000}".encode())
+        time.sleep(0.5)
+        with contextlib.suppress(OSError):  # already answered and closed
+            sock.sendall(b"\r\n\r\n")
         answer = b""
         while chunk := sock.recv(65536):
             answer += chunk

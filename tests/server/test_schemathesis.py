@@ -27,6 +27,7 @@ def test_api_conforms_to_its_schema(server):
     assert len(operations) >= 12
     failures: list[str] = []
     calls: dict[str, int] = {}
+    options_sent: list[dict] = []
     for operation in operations:
 
         @given(case=operation.as_strategy())
@@ -34,6 +35,9 @@ def test_api_conforms_to_its_schema(server):
                   derandomize=True, database=None)
         def run(case):
             calls[case.operation.label] = calls.get(case.operation.label, 0) + 1
+            body = getattr(case.body, "body", case.body)  # multipart parts, with or without their content types
+            if isinstance(body, dict) and isinstance(body.get("options"), dict):
+                options_sent.append(body["options"])
             case.call_and_validate(checks=CHECKS, timeout=30)
 
         try:
@@ -42,3 +46,5 @@ def test_api_conforms_to_its_schema(server):
             failures.append(f"{operation.label}: {exc}"[:3000])
     assert not failures, "\n\n".join(failures)
     assert set(calls) == {op.label for op in operations}, "some operations were never exercised"
+    # the options part is typed by GenerateOptions, so the uploads carry real options objects
+    assert options_sent and any(options_sent), options_sent[:3]
