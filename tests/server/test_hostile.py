@@ -130,7 +130,7 @@ def _expect(response, status: int, code: str) -> None:
 
 
 def _wait_status(server: ServerProcess, job_id: str, wanted: set[str], timeout: float = 120.0) -> float:
-    """Seconds until the job reaches one of ``wanted``."""
+    """Seconds until the job reaches one of ``wanted`` (one keep-alive connection, a poll every 20 ms)."""
     started = time.monotonic()
     with server.client() as c:
         while time.monotonic() - started < timeout:
@@ -140,13 +140,13 @@ def _wait_status(server: ServerProcess, job_id: str, wanted: set[str], timeout: 
     raise AssertionError(f"job {job_id} never reached {wanted}")
 
 
-def _cancel(server: ServerProcess, job_id: str) -> float:
-    """Seconds from the DELETE until the job is cancelled."""
+def _cancel(server: ServerProcess, job_id: str) -> tuple[float, float]:
+    """(seconds the DELETE took, seconds from its answer until the job is cancelled)."""
     started = time.monotonic()
     with server.client() as c:
         assert c.delete(f"/v1/jobs/{job_id}").status_code in (200, 202)
-    _wait_status(server, job_id, {"cancelled"}, 30.0)
-    return time.monotonic() - started
+    asked = time.monotonic() - started
+    return asked, _wait_status(server, job_id, {"cancelled"}, 30.0)
 
 
 @pytest.mark.parametrize(("name", "code"), [("bomb.spz", "decompression_bomb"),
@@ -257,7 +257,7 @@ def test_a_stalled_upload_is_cut_after_the_body_timeout(hostile):
     head, _, body = answer.partition(b"\r\n\r\n")
     assert head.startswith(b"HTTP/1.1 408"), answer[:300]
     assert orjson.loads(body)["error"]["code"] == "body_timeout"
-    assert BODY_TIMEOUT_S <= elapsed < BODY_TIMEOUT_S + 15, elapsed
+    assert BODY_TIMEOUT_S - 0.5 <= elapsed < BODY_TIMEOUT_S + 15, elapsed  # its clock starts at the last chunk
     assert not _leftover_uploads(hostile)
     print(f"stalled upload: 408 body_timeout after {elapsed:.1f} s, connection closed")
     _healthy(hostile)
@@ -292,9 +292,9 @@ def test_cancel_inside_a_running_batch_takes_under_two_seconds(hostile, scans):
     time.sleep(1.0)  # well inside the batched decode (it runs until 65536 tokens)
     with hostile.client() as c:
         assert c.get(f"/v1/jobs/{batch[0]}").json()["status"] == "running"
-    took = _cancel(hostile, batch[0])
-    assert took <= 2.0, f"cancel inside a batch took {took:.2f} s"
-    print(f"cancel inside a batch of 2: {took:.2f} s")
+    asked, stopped = _cancel(hostile, batch[0])
+    assert asked + stopped <= 2.0, f"cancel inside a batch took {asked:.2f} s to ask + {stopped:.2f} s to stop"
+    print(f"cancel inside a batch of 2: {asked + stopped:.2f} s (DELETE {asked:.2f} s, then {stopped:.2f} s)")
     _cancel(hostile, batch[1])
     assert _metric(hostile, "graphwrit3r_batch_size_count") >= batches_before
     _healthy(hostile)
