@@ -44,8 +44,9 @@ UPLOAD_BODY = {
                                         "description": "A point cloud in any format the readers accept."},
                         "gaussians": {"type": "string", "format": "binary",
                                       "description": "Gaussian splats (.ply, .compressed.ply, .splat, .spz, ...)."},
-                        "options": {"type": "string", "description": "GenerateOptions as JSON.",
-                                    "example": '{"max_objects": 50, "seed": 0}'},
+                        "options": {"$ref": "#/components/schemas/GenerateOptions",
+                                    "description": "GenerateOptions, sent as a JSON part.",
+                                    "example": {"max_objects": 50, "seed": 0}},
                     },
                 },
                 "encoding": {"options": {"contentType": "application/json"}},
@@ -100,7 +101,7 @@ def _discard(files: list[UploadedFile]) -> None:
     responses={
         200: {"model": SceneGraph, "description": "the finished graph (`?wait=true`)"},
         202: {"model": JobAccepted, "description": "queued (or, with `?wait=true`, still running at the timeout)"},
-        **error_responses(401, 406, 409, 413, 415, 422, 500, 503, 504),
+        **error_responses(401, 406, 408, 409, 413, 415, 422, 500, 503, 504),
     },
 )
 async def create_scene_graph(
@@ -115,8 +116,10 @@ async def create_scene_graph(
     if idempotency_key is not None and not IDEMPOTENCY_KEY.match(idempotency_key):
         raise ApiError(422, "invalid_idempotency_key", "Idempotency-Key must be 1-255 visible ASCII characters")
     job_id = uuid.uuid4().hex
+    jobs.check_accepting()  # a draining or full server says so before taking the body
     upload = await receive_upload(
-        request, settings.uploads_dir, job_id, settings.max_upload_bytes, settings.max_options_bytes
+        request, settings.uploads_dir, job_id, settings.max_upload_bytes, settings.max_options_bytes,
+        settings.body_timeout_s,
     )
     replayed = False
     try:
