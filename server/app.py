@@ -16,6 +16,7 @@ from fastapi.staticfiles import StaticFiles
 
 from graphwrit3r import __version__
 
+from .auth import DocsAuthMiddleware
 from .body_limit import BodyLimitMiddleware
 from .docs import install_offline_docs
 from .errors import install_error_handlers
@@ -29,8 +30,7 @@ from .openapi import operation_id, truthful_openapi
 from .routes import health, jobs, previews, query, scene_graphs
 from .settings import ServerSettings
 from .state import ServerState
-from .storage.base import Storage
-from .storage.sqlite import SQLiteStorage
+from .storage import Storage, open_storage
 
 log = logging.getLogger("graphwrit3r.server")
 
@@ -78,7 +78,7 @@ def create_app(
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         settings.data_dir.mkdir(parents=True, exist_ok=True)
         settings.uploads_dir.mkdir(parents=True, exist_ok=True)
-        state.storage = storage or SQLiteStorage(settings.database_path)
+        state.storage = storage or open_storage(settings.database_url, settings.database_path)
         state.events = EventLog(asyncio.get_running_loop(), settings.event_history)
         state.jobs = JobService(settings, state.storage, state.events, state.metrics, reader or default_scan_reader(settings.max_upload_bytes, settings.max_points))
         state.jobs.recover()
@@ -90,7 +90,7 @@ def create_app(
         finally:
             state.ready = False
             await asyncio.to_thread(loader_thread.join)
-            await asyncio.to_thread(state.jobs.shutdown, settings.shutdown_grace_s)
+            await asyncio.to_thread(state.jobs.shutdown, state.remaining_grace_s())
             state.storage.close()
             log.info("server stopped")
 
@@ -123,6 +123,8 @@ def create_app(
             allow_headers=["*"],
             expose_headers=["Location", "Retry-After", "X-Request-ID"],
         )
+    if settings.docs_require_auth and settings.auth_enabled:
+        app.add_middleware(DocsAuthMiddleware, keys=settings.api_keys)
     app.add_middleware(GZipMiddleware, minimum_size=settings.gzip_min_bytes)
     app.add_middleware(RequestContextMiddleware, metrics=state.metrics)
     app.add_middleware(HeadAsGetMiddleware)

@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import threading
+import time
 from pathlib import Path
 
 from pydantic import ValidationError
 
 from graphwrit3r.cli_output import EXIT_BAD_INPUT, EXIT_USAGE, report
 
-HTTP_DRAIN_S = 5  # open connections get this long after a stop signal; in-flight jobs get shutdown_grace_s
+HTTP_DRAIN_S = 5  # open connections get this long once listening stops; in-flight jobs get shutdown_grace_s
+DRAIN_POLL_S = 0.05
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -26,6 +29,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--cors-origin", action="append", default=None, dest="cors_origins",
                         help="Allow this browser origin (repeatable; '*' for any).")
     parser.add_argument("--log-level", default=None)
+    parser.add_argument("--ray", action="store_true",
+                        help="Serve through Ray Serve: model replicas behind the same app (graphwrit3r[ray]).")
+    parser.add_argument("--replicas", type=int, default=2, help="With --ray: model replicas (default 2).")
+    parser.add_argument("--ray-address", default=None,
+                        help="With --ray: join this Ray cluster (e.g. auto); default starts a local one.")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -45,6 +53,11 @@ def run(args: argparse.Namespace) -> int:
     from .model_protocol import load_model
 
     configure_logging(settings.log_level)
+    if args.ray:
+        return _run_ray(args, settings)
+    from graphwrit3r.model.memory import map_large_blocks
+
+    map_large_blocks()  # concurrent reads must not stack unreturned arena pages (docs/hardening.md)
     try:
         model = load_model(settings.model_dir, settings.device, settings.dtype)
     except (FileNotFoundError, ValueError, OSError) as exc:
@@ -59,14 +72,61 @@ def run(args: argparse.Namespace) -> int:
     app = create_app(settings, model=model)
     state = app.state.graphwrit3r
 
+    from .http_protocol import MAX_REQUEST_HEAD_BYTES, JsonErrorH11Protocol
+
     class GracefulServer(uvicorn.Server):
-        """On a stop signal, first refuse new work and end event streams, then let uvicorn drain."""
+        """On a stop signal, refuse new work and end event streams, but keep listening while jobs
+        run (up to ``shutdown_grace_s``): a new upload then gets ``503 shutting_down`` with
+        Retry-After instead of a refused connection, and clients can still fetch results. Then
+        uvicorn stops listening and drains. A second signal stops at once."""
+
+        draining = False
 
         def handle_exit(self, sig: int, frame: object) -> None:
+            if self.draining:
+                super().handle_exit(sig, frame)
+                return
+            self.draining = True
             state.begin_shutdown()
+            threading.Thread(target=self._exit_when_drained, args=(sig, frame), name="graphwrit3r-drain",
+                             daemon=True).start()
+
+        def _exit_when_drained(self, sig: int, frame: object) -> None:
+            while state.jobs is not None and state.jobs.running_count and time.monotonic() < state.shutdown_deadline:
+                time.sleep(DRAIN_POLL_S)
             super().handle_exit(sig, frame)
 
     config = uvicorn.Config(app, host=settings.host, port=settings.port, log_config=None, access_log=False,
-                            timeout_graceful_shutdown=HTTP_DRAIN_S)
+                            timeout_graceful_shutdown=HTTP_DRAIN_S, http=JsonErrorH11Protocol,
+                            h11_max_incomplete_event_size=MAX_REQUEST_HEAD_BYTES)
     GracefulServer(config).run()
+    return 0
+
+
+def _run_ray(args: argparse.Namespace, settings) -> int:
+    """Start (or join) Ray, deploy the Serve app on settings.host:port, and block until a stop signal."""
+    try:
+        import ray
+        from ray import serve
+
+        from .serve_ray import build_app
+    except ImportError as exc:
+        return report("serve", "ray_unavailable", f"--ray needs the ray extra (pip install 'graphwrit3r[ray]'): {exc}",
+                      EXIT_USAGE)
+    import signal
+    import threading
+
+    ray.init(address=args.ray_address, include_dashboard=False)
+    serve.start(http_options={"host": settings.host, "port": settings.port})
+    overrides = settings.model_dump(mode="json", exclude={"model_dir", "device", "dtype", "host", "port"},
+                                    exclude_defaults=True)
+    serve.run(build_app({"model_dir": str(settings.model_dir) if settings.model_dir else None,
+                         "device": settings.device, "dtype": settings.dtype, "num_replicas": args.replicas,
+                         "max_batch": settings.max_batch, "settings": overrides}), blocking=False)
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    stop.wait()
+    serve.shutdown()
+    ray.shutdown()
     return 0

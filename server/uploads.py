@@ -6,6 +6,8 @@ chunk by chunk, writes each scan part to its own file, and stops at the first by
 
 from __future__ import annotations
 
+import asyncio
+import hashlib
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -13,9 +15,9 @@ from typing import BinaryIO
 
 from python_multipart.multipart import MultipartParseError, MultipartParser, parse_options_header
 from starlette.concurrency import run_in_threadpool
-from starlette.requests import Request
+from starlette.requests import ClientDisconnect, Request
 
-from .errors import ApiError
+from .errors import ApiError, UploadAborted
 from .storage.base import UploadedFile
 
 SCAN_FIELDS = ("point_cloud", "gaussians")
@@ -28,6 +30,7 @@ _SUFFIX = re.compile(r"^\.[A-Za-z0-9]{1,12}$")
 class ParsedUpload:
     files: list[UploadedFile] = field(default_factory=list)
     options: bytes | None = None
+    digest: str = ""  # SHA-256 over every part's name, filename and bytes: what an Idempotency-Key pins
 
 
 def safe_suffix(filename: str) -> str:
@@ -52,6 +55,7 @@ class _PartSink:
         self._upload: UploadedFile | None = None
         self._options: bytearray | None = None
         self._seen: set[str] = set()
+        self._hash = hashlib.sha256()
 
     def callbacks(self) -> dict:
         return {
@@ -84,15 +88,19 @@ class _PartSink:
             raise ApiError(422, "duplicate_field", f"form field {name!r} given twice", {"field": name})
         self._seen.add(name)
         self._name = name
+        self._hash.update(b"\0part\0" + name.encode())
         if name == OPTIONS_FIELD:
             self._options = bytearray()
             return
         filename = params.get(b"filename", b"").decode("utf-8", "replace") or name
+        self._hash.update(b"\0filename\0" + filename.encode("utf-8", "replace"))
         path = self.dest_dir / f"{self.prefix}-{name}{safe_suffix(filename)}"
         self._file = open(path, "wb")  # noqa: SIM115 - closed in _part_end / close()
         self._upload = UploadedFile(modality=name, path=str(path), filename=filename[:256], size=0)  # type: ignore[arg-type]
 
     def _part_data(self, data: bytes, start: int, end: int) -> None:
+        if self._name != OPTIONS_FIELD:
+            self._hash.update(data[start:end])
         if self._options is not None:
             self._options += data[start:end]
             if len(self._options) > self.max_options_bytes:
@@ -122,10 +130,33 @@ class _PartSink:
         return paths
 
 
+async def _chunks(request: Request, idle_timeout_s: float):
+    """The body's chunks; 408 ``body_timeout`` when the next one takes longer than ``idle_timeout_s``.
+
+    Uvicorn has no body-read timeout of its own, so a client that stops sending would otherwise
+    hold the connection (and its partial file) for ever.
+    """
+    stream = request.stream().__aiter__()
+    while True:
+        try:
+            yield await asyncio.wait_for(anext(stream), idle_timeout_s)
+        except StopAsyncIteration:
+            return
+        except TimeoutError:
+            raise ApiError(408, "body_timeout", f"no upload data arrived for {idle_timeout_s:g} s; the upload was "
+                           "cut off", {"body_timeout_s": idle_timeout_s},
+                           headers={"Connection": "close"}) from None
+
+
 async def receive_upload(
-    request: Request, dest_dir: Path, prefix: str, max_bytes: int, max_options_bytes: int
+    request: Request, dest_dir: Path, prefix: str, max_bytes: int, max_options_bytes: int,
+    body_timeout_s: float = 60.0,
 ) -> ParsedUpload:
-    """Parse ``multipart/form-data`` from the request stream; 413 as soon as ``max_bytes`` is passed."""
+    """Parse ``multipart/form-data`` from the request stream; 413 as soon as ``max_bytes`` is passed.
+
+    A client that disconnects raises :class:`UploadAborted`; one that stalls for ``body_timeout_s``
+    gets 408 ``body_timeout``. Either way the partial files are removed.
+    """
     content_type, params = parse_options_header(request.headers.get("content-type", ""))
     if content_type != b"multipart/form-data" or not params.get(b"boundary"):
         raise ApiError(415, "unsupported_media_type", "send the scans as multipart/form-data",
@@ -139,7 +170,7 @@ async def receive_upload(
     parser = MultipartParser(params[b"boundary"], sink.callbacks())
     received, pending = 0, bytearray()
     try:
-        async for chunk in request.stream():
+        async for chunk in _chunks(request, body_timeout_s):
             received += len(chunk)
             if received > max_bytes:
                 raise ApiError(413, "file_too_large", f"upload exceeds the {max_bytes}-byte limit",
@@ -153,10 +184,15 @@ async def receive_upload(
         parser.finalize()
         if sink._name is not None and sink._file is not None:
             raise ApiError(422, "malformed_multipart", "the multipart body ended inside a part")
+        sink.result.digest = sink._hash.hexdigest()
     except MultipartParseError as exc:
         sink.close()
         _remove(sink.written_paths())
         raise ApiError(422, "malformed_multipart", f"could not parse the multipart body: {exc}") from None
+    except ClientDisconnect:
+        sink.close()
+        _remove(sink.written_paths())
+        raise UploadAborted(received) from None
     except BaseException:
         sink.close()
         _remove(sink.written_paths())
