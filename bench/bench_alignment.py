@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 from timing import best_of
 
-from graphwrit3r.model.alignment import scan_alignment
-from graphwrit3r.model.inputs import prepare_scene
 from graphwrit3r.model.io.types import PointCloud
+from graphwrit3r.model.preprocess.scene import prepare_scene
+from graphwrit3r.model.preprocess.wall_alignment import scan_alignment
 from graphwrit3r.model.synth import SynthConfig, generate_scene, scene_seed
 
 RESULTS = Path(__file__).resolve().parent / "results" / "bench_alignment.json"

@@ -39,9 +39,9 @@ from timing import best_of_turned, sample_rooms
 from transformers import DynamicCache
 
 from graphwrit3r.model import GraphWriter
-from graphwrit3r.model.checkpoint import default_model_dir
-from graphwrit3r.model.decoding import DecodeRequest, decode, decode_threads
-from graphwrit3r.model.static_kv import StaticKVDecoder
+from graphwrit3r.model.checkpoint.store import default_model_dir
+from graphwrit3r.model.generation.decoding import DecodeRequest, decode, decode_threads
+from graphwrit3r.model.generation.static_kv import StaticKVDecoder
 from graphwrit3r.schemas import GenerateOptions
 
 RESULTS = Path(__file__).resolve().parent / "results" / "bench_decode.json"
@@ -52,19 +52,28 @@ def load_writer(model: str | None) -> GraphWriter:
         return GraphWriter.from_pretrained(model, device="cpu")
     if (default_model_dir() / "config.json").exists():
         return GraphWriter.from_pretrained(None, device="cpu")
-    from graphwrit3r.model.testing import make_random_checkpoint
+    from graphwrit3r.model.checkpoint.factory import make_random_checkpoint
 
     return GraphWriter.from_pretrained(make_random_checkpoint(Path(tempfile.mkdtemp()) / "tiny"), device="cpu")
 
 
 OLD_LOOP_REF = "78391ce"  # the decode loop before the static KV cache, loaded from git for the comparison
+OLD_IMPORTS = {  # where the old loop's imports live now
+    "graphwrit3r.model.grammar": "graphwrit3r.model.language.grammar",
+    "graphwrit3r.model.language": "graphwrit3r.model.language.codec",
+}
 
 
 def old_decoding(ref: str = OLD_LOOP_REF) -> ModuleType:
-    """``model/decoding.py`` as of ``ref``, imported from git as its own module (the baseline loop)."""
+    """The decode loop as of ``ref`` (then ``model/decoding.py``), imported from git as its own module.
+
+    Its imports are pointed at the modules' current places (``OLD_IMPORTS``).
+    """
     root = Path(__file__).resolve().parents[1]
     source = subprocess.run(["git", "show", f"{ref}:model/decoding.py"], cwd=root, check=True,
                             capture_output=True, text=True).stdout
+    for old, new in OLD_IMPORTS.items():
+        source = source.replace(f"from {old} import", f"from {new} import")
     path = Path(tempfile.mkdtemp()) / "old_decoding.py"
     path.write_text(source)
     spec = importlib.util.spec_from_file_location("old_decoding", path)
@@ -185,7 +194,7 @@ def loop_comparison(writer: GraphWriter, scenes, options: GenerateOptions, threa
 
 
 def qwen_comparison(tokens: int, prompt_len: int) -> dict:
-    from graphwrit3r.model.factory import new_model
+    from graphwrit3r.model.checkpoint.factory import new_model
 
     torch.manual_seed(0)
     model, tokenizer = new_model("qwen2.5-0.5b")

@@ -25,9 +25,9 @@ import numpy as np
 import torch
 
 from graphwrit3r.model import GraphWriter
-from graphwrit3r.model.checkpoint import default_model_dir
-from graphwrit3r.model.decoding import DecodeRequest, decode
-from graphwrit3r.model.factory import new_model
+from graphwrit3r.model.checkpoint.factory import new_model
+from graphwrit3r.model.checkpoint.store import default_model_dir
+from graphwrit3r.model.generation.decoding import DecodeRequest, decode
 from graphwrit3r.model.io import PointCloud
 from graphwrit3r.schemas import GenerateOptions
 
@@ -107,7 +107,7 @@ def full_size_room(size: str, voxels: int, tokens: int, device: torch.device, dt
 def bundled_writer(tiny: bool, device: torch.device) -> GraphWriter:
     if not tiny and (default_model_dir() / "config.json").exists():
         return GraphWriter.from_pretrained(None, device=str(device))
-    from graphwrit3r.model.testing import make_random_checkpoint
+    from graphwrit3r.model.checkpoint.factory import make_random_checkpoint
 
     return GraphWriter.from_pretrained(make_random_checkpoint(Path(tempfile.mkdtemp()) / "tiny"), device=str(device))
 

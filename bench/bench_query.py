@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from graphwrit3r.model.query import QueryEngine
-from graphwrit3r.model.text_embedding import TextEmbedder
+from graphwrit3r.model.query.text_embedding import TextEmbedder
 from graphwrit3r.schemas.graph import SceneGraph
 from graphwrit3r.schemas.query import QueryRequest, SearchRequest
 from graphwrit3r.schemas.vocab import object_classes_3dssg, predicates_3dssg

@@ -24,7 +24,7 @@ import torch
 from timing import best_of_turned, sample_rooms
 
 from graphwrit3r.model import GraphWriter
-from graphwrit3r.model.checkpoint import default_model_dir, load_checkpoint, save_checkpoint
+from graphwrit3r.model.checkpoint.store import default_model_dir, load_checkpoint, save_checkpoint
 from graphwrit3r.schemas import GenerateOptions
 
 RESULTS = Path(__file__).resolve().parent / "results" / "bench_scan_tokens.json"

@@ -142,7 +142,7 @@ def main() -> int:
         tmp_path = Path(tmp)
         model = args.model
         if model is None:
-            from graphwrit3r.model.testing import make_random_checkpoint
+            from graphwrit3r.model.checkpoint.factory import make_random_checkpoint
 
             model = make_random_checkpoint(tmp_path / "ckpt")
         scans = make_scans(tmp_path)

@@ -18,7 +18,7 @@ import torch
 from sklearn.linear_model import LogisticRegression
 from sklearn.metrics import average_precision_score
 
-from graphwrit3r.model.checkpoint import load_checkpoint
+from graphwrit3r.model.checkpoint.store import load_checkpoint
 from graphwrit3r.model.training.cell_classes import cell_class_targets
 from graphwrit3r.model.training.data import make_sample, synthetic_scene
 

@@ -33,7 +33,7 @@ def free_port() -> int:
 # Makes a tiny random checkpoint and serves it from ONE process, so torch is imported once, not twice.
 _RANDOM_MODEL_SCRIPT = (
     "import sys\n"
-    "from graphwrit3r.model.testing import make_random_checkpoint\n"
+    "from graphwrit3r.model.checkpoint.factory import make_random_checkpoint\n"
     "from graphwrit3r.cli import main\n"
     "make_random_checkpoint(sys.argv[1])\n"
     "sys.exit(main(['serve', '--model', sys.argv[1], *sys.argv[2:]]))\n"

@@ -1,6 +1,6 @@
 """``graphwrit3r infer --server URL``: upload a scan to a running server and stream its progress.
 
-The lead's ``model/infer_cli.py`` calls :func:`run_remote` when ``--server`` is given; the
+``graphwrit3r/infer_cli.py`` calls :func:`run_remote` when ``--server`` is given; the
 in-process path stays the default there.
 """
 

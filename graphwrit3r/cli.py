@@ -31,7 +31,7 @@ VERSION_TEXT = f"graphwrit3r {__version__}"
 # subcommand -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "inspect": ("graphwrit3r.model.io.inspect_cli", "Read a scan file and print what it holds as JSON."),
-    "infer": ("graphwrit3r.model.infer_cli", "Run the model on a scan and write the scene graph JSON."),
+    "infer": ("graphwrit3r.infer_cli", "Run the model on a scan and write the scene graph JSON."),
     "serve": ("graphwrit3r.server.serve_cli", "Start the HTTP inference server."),
     "synth": ("graphwrit3r.model.synth.cli", "Write procedurally generated scenes to disk."),
     "train": ("graphwrit3r.model.training.cli", "Train a model from a config."),

@@ -9,24 +9,30 @@ from pathlib import Path
 
 import torch
 
-from graphwrit3r.model.alignment import YawAlignment, scan_alignment
-from graphwrit3r.model.checkpoint import default_model_dir, load_checkpoint, save_checkpoint
-from graphwrit3r.model.decoding import DecodeEvent, DecodeRequest, DecodeResult, GrammarTokenizer, decode
-from graphwrit3r.model.duplicates import DuplicateMerger, merge_duplicates
-from graphwrit3r.model.grammar import BinVocabulary
+from graphwrit3r.model.checkpoint.store import default_model_dir, load_checkpoint, save_checkpoint
+from graphwrit3r.model.generation.decoding import (
+    DecodeEvent,
+    DecodeRequest,
+    DecodeResult,
+    GrammarTokenizer,
+    decode,
+)
+from graphwrit3r.model.generation.merging import DuplicateMerger, merge_duplicates
 from graphwrit3r.model.grounding.scene import SceneGrounding
-from graphwrit3r.model.inputs import PreparedScene, prepare_scene
 from graphwrit3r.model.io.types import GaussianSplat, PointCloud
-from graphwrit3r.model.language import (
+from graphwrit3r.model.language.codec import (
     RELATIONSHIPS_OPEN,
     binned_object_to_scene,
     binned_relationship_to_scene,
     object_to_binned,
 )
+from graphwrit3r.model.language.grammar import BinVocabulary
+from graphwrit3r.model.language.prompt import PromptBuilder
+from graphwrit3r.model.language.tokenizer import bin_token_ids
 from graphwrit3r.model.network import GraphWriterModel
 from graphwrit3r.model.preprocess.gravity import scan_gravity
-from graphwrit3r.model.prompt import PromptBuilder
-from graphwrit3r.model.tokenizer import bin_token_ids
+from graphwrit3r.model.preprocess.scene import PreparedScene, prepare_scene
+from graphwrit3r.model.preprocess.wall_alignment import YawAlignment, scan_alignment
 from graphwrit3r.schemas import (
     BinnedObject,
     Frame,
@@ -114,7 +120,7 @@ class GraphWriter:
         up_axis: UpAxis = UpAxis.Z,
     ) -> PreparedScene:
         """Voxelize the scans, first turned so gravity points along -z (``model/preprocess/gravity.py``)
-        and their walls run along x and y (``model/alignment.py``)."""
+        and their walls run along x and y (``model/preprocess/wall_alignment.py``)."""
         gravity = scan_gravity(point_cloud, gaussians, up_axis, seed=seed)
         point_cloud = None if point_cloud is None else gravity.point_cloud(point_cloud)
         gaussians = None if gaussians is None else gravity.gaussians(gaussians)

@@ -1,7 +1,19 @@
-"""The GraphWrit3R network: two sparse encoders, fusion, projector, Qwen2 decoder.
+"""The GraphWrit3R network: two sparse encoders, fusion, projector, Qwen2 decoder — one model, one file.
 
 Parameter names follow SpatialLM (``point_backbone.*``, ``point_proj.0/2``, and the LLM's
 ``model.*`` / ``lm_head.*`` under ``llm.``) so published checkpoints map by name.
+
+Position code: one smooth code of bin values, shared by the bin-token embeddings and the scan tokens' positions.
+
+``code(b)`` = [sin(2πb/p_k), cos(2πb/p_k)] with periods p_k from 2·num_bins down to 3 bins, so
+nearby bins get similar codes. New models start their bin-token embeddings as this code and add
+a learned projection of each scan token's (x, y, z) code to its embedding: a decoder can then find
+the bins to write by comparing with what it reads, instead of learning 1,280 bins from nothing.
+
+Fusion: both encoders emit tokens at the same cells of the shared grid, in lexicographic (x, y, z)
+order. Where both modalities are present, a cell's token is the mean of the two; a cell that only one modality
+has is dropped (it is more likely a floater or a hole than a real surface). One modality alone
+passes through unchanged.
 """
 
 from __future__ import annotations
@@ -14,11 +26,81 @@ import torch
 from torch import nn
 from transformers import Qwen2ForCausalLM
 
-from graphwrit3r.model.config import GraphWriterConfig
+from graphwrit3r.model.checkpoint.config import GraphWriterConfig
 from graphwrit3r.model.encoders import EncoderConfig, build_point_encoder, build_splat_encoder
-from graphwrit3r.model.fusion import CellTokens, colocated, fuse
-from graphwrit3r.model.inputs import EncoderInput, PreparedScene
-from graphwrit3r.model.position_code import sinusoidal_code
+from graphwrit3r.model.preprocess.scene import EncoderInput, PreparedScene
+
+# --- position code ---------------------------------------------------------------
+
+
+def sinusoidal_code(bins: torch.Tensor, num_bins: int, dim: int) -> torch.Tensor:
+    """[..., dim] float32 code of (fractional) bin values ``bins`` [...]; zero-padded when dim is odd."""
+    half = dim // 2
+    periods = torch.logspace(math.log10(2 * num_bins), math.log10(3.0), half, dtype=torch.float64, device=bins.device)
+    angles = bins.to(torch.float64)[..., None] * (2 * math.pi / periods)
+    code = torch.cat([torch.sin(angles), torch.cos(angles)], dim=-1)
+    if code.shape[-1] < dim:
+        code = torch.cat([code, code.new_zeros(*code.shape[:-1], dim - code.shape[-1])], dim=-1)
+    return code.to(torch.float32)
+
+
+def sinusoidal_bin_codes(num_bins: int, dim: int, std: float) -> torch.Tensor:
+    """[num_bins, dim] codes of the integer bins, scaled to element std ``std`` (an embedding's init)."""
+    codes = sinusoidal_code(torch.arange(num_bins), num_bins, dim).double()
+    return (codes * (std / codes.std())).to(torch.float32)
+
+
+# --- fusion ------------------------------------------------------------------------
+
+
+@dataclass
+class CellTokens:
+    """Tokens of one scene: ``coords`` [K, 3] (long) and ``tokens`` [K, D], coords sorted lexicographically."""
+
+    coords: torch.Tensor
+    tokens: torch.Tensor
+    positions: torch.Tensor | None = None  # [K, 3] metres from the grid origin: mean of the token's voxels
+    detail: torch.Tensor | None = None  # [K, C] a fine cell's own features (fine tokens; ``tokens`` is its parent's)
+    voxel_cell: torch.Tensor | None = None  # [N] row of each input voxel's fine cell (fine tokens, one modality)
+
+
+def cell_keys(coords: torch.Tensor) -> torch.Tensor:
+    """A unique int64 per cell that sorts like lexicographic (x, y, z)."""
+    c = coords.long()
+    return (c[:, 0] << 42) | (c[:, 1] << 21) | c[:, 2]
+
+
+def colocated(point: CellTokens, splat: CellTokens) -> tuple[torch.Tensor, torch.Tensor]:
+    """Index pairs (into point, into splat) of cells both modalities occupy, in cell order."""
+    pk, sk = cell_keys(point.coords), cell_keys(splat.coords)
+    if pk.numel() == 0 or sk.numel() == 0:
+        empty = torch.zeros(0, dtype=torch.long, device=pk.device)
+        return empty, empty
+    pos = torch.searchsorted(sk, pk).clamp(max=sk.numel() - 1)
+    hit = sk[pos] == pk
+    return torch.nonzero(hit).flatten(), pos[hit]
+
+
+def fuse(point: CellTokens | None, splat: CellTokens | None) -> CellTokens:
+    """Average co-located tokens, drop one-modality cells; a lone modality passes through."""
+    if point is None and splat is None:
+        raise ValueError("fuse needs at least one modality")
+    if splat is None:
+        return point
+    if point is None:
+        return splat
+    pi, si = colocated(point, splat)
+    positions = None
+    if point.positions is not None and splat.positions is not None:
+        positions = (point.positions[pi] + splat.positions[si]) / 2
+    detail = None
+    if point.detail is not None and splat.detail is not None:
+        detail = (point.detail[pi] + splat.detail[si]) / 2
+    tokens = (point.tokens[pi] + splat.tokens[si]) / 2
+    return CellTokens(coords=point.coords[pi], tokens=tokens, positions=positions, detail=detail)
+
+
+# --- the network ---------------------------------------------------------------------
 
 
 @dataclass

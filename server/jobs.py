@@ -15,8 +15,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from graphwrit3r.memory import release_free_memory
 from graphwrit3r.model.io.types import GaussianSplat, PointCloud, ScanFormatError
-from graphwrit3r.model.memory import release_free_memory
 from graphwrit3r.schemas.api import ErrorInfo, JobEventType, JobStatus
 from graphwrit3r.schemas.graph import ScanInput, SceneGraph
 from graphwrit3r.schemas.options import GenerateOptions

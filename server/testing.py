@@ -1,6 +1,6 @@
 """Start a real ``graphwrit3r serve`` process on loopback, for tests of the server and of its clients.
 
-Test support only (like ``graphwrit3r.model.testing``): nothing in the product imports it.
+Test support only (like ``graphwrit3r.model.checkpoint.factory``): nothing in the product imports it.
 """
 
 from __future__ import annotations

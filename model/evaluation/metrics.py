@@ -151,7 +151,7 @@ _MAX_SCORERS = 16
 def _scorer(vocabulary: tuple[str, ...], embedder: Embedder | None, temperature: float) -> VocabularyScorer:
     """One cached scorer per (vocabulary, embedder, temperature): vocab embeddings are computed once."""
     if embedder is None:
-        from graphwrit3r.model.text_embedding import TextEmbedder
+        from graphwrit3r.model.query.text_embedding import TextEmbedder
 
         embedder = TextEmbedder.shared()
     key = (vocabulary, id(embedder), temperature)

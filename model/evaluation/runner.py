@@ -18,7 +18,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from graphwrit3r.model.duplicates import merge_duplicates
+from graphwrit3r.model.generation.merging import merge_duplicates
 from graphwrit3r.schemas.graph import SceneGraph
 from graphwrit3r.schemas.options import GenerateOptions, GivenObject
 

@@ -6,7 +6,7 @@ trained on rooms. The graph then says so with a warning instead of presenting an
 * floor: the densest horizontal layer (FLOOR_LAYER thick) in the lowest FLOOR_SEARCH of the
   scan's height, found when its cells cover at least FLOOR_COVER of the scan's plan (on a
   PLAN_CELL grid, over the occupied columns) and at least FLOOR_MIN_AREA;
-* walls: with the plan turned onto the walls' direction (``model/alignment.py``), plan columns
+* walls: with the plan turned onto the walls' direction (``model/preprocess/wall_alignment.py``), plan columns
   whose occupied height spans at least WALL_HEIGHT above the floor (or the scan's bottom), that
   are thin (no tall column WALL_THICK_CELLS away on either side across the run) and lie in a
   straight run of at least WALL_RUN_CELLS such columns; walls are found when those add up to
@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from graphwrit3r.model.alignment import estimate_wall_yaw, turn_about_z
+from graphwrit3r.model.preprocess.wall_alignment import estimate_wall_yaw, turn_about_z
 
 PLAN_CELL = 0.25
 FLOOR_LAYER = 0.1

@@ -27,7 +27,7 @@ from .predicates import consistency
 from .room import RoomStructure, room_structure
 
 if TYPE_CHECKING:
-    from graphwrit3r.model.inputs import PreparedScene
+    from graphwrit3r.model.preprocess.scene import PreparedScene
 
 WALL_LABELS = frozenset({"wall", "door", "window", "ceiling"})
 FLOOR_LABELS = frozenset({"floor"})

@@ -1,1 +1,1 @@
-"""Before voxelizing: which way is up, where the scan's grid starts and which samples belong on it."""
+"""Before encoding: which way is up, the walls' direction, where the grid starts, the voxels of each modality."""

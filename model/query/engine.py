@@ -298,7 +298,7 @@ class QueryEngine:
     @property
     def embedder(self) -> Encoder:
         if self._embedder is None:
-            from graphwrit3r.model.text_embedding import TextEmbedder
+            from graphwrit3r.model.query.text_embedding import TextEmbedder
 
             self._embedder = TextEmbedder.shared()
         return self._embedder

@@ -14,7 +14,7 @@ from typing import Protocol
 
 import numpy as np
 
-from graphwrit3r.model.text_embedding import EMBEDDING_DIM
+from graphwrit3r.model.query.text_embedding import EMBEDDING_DIM
 
 
 class Encoder(Protocol):

@@ -6,7 +6,7 @@ import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from graphwrit3r.model.config import check_known_keys
+from graphwrit3r.model.checkpoint.config import check_known_keys
 
 
 @dataclass
@@ -14,7 +14,7 @@ class TrainConfig:
     """One training run. Everything that changes results is here and saved beside the checkpoints."""
 
     out_dir: str = "runs/default"
-    model_size: str = "default"  # "tiny" | "default" | "qwen2.5-0.5b" (see model/factory.py)
+    model_size: str = "default"  # "tiny" | "default" | "qwen2.5-0.5b" (see model/checkpoint/factory.py)
     init_from: str | None = None  # a checkpoint directory (ours or SpatialLM 1.1) to start from
     model_changes: dict = field(default_factory=dict)  # GraphWriterConfig edits (init_from's or a new model's), e.g. fine_tokens
     seed: int = 0

@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from graphwrit3r.model.inputs import PreparedScene, prepare_scene
 from graphwrit3r.model.io.types import GaussianSplat, PointCloud
-from graphwrit3r.model.language import binned_to_text, graph_to_binned
+from graphwrit3r.model.language.codec import binned_to_text, graph_to_binned
+from graphwrit3r.model.preprocess.scene import PreparedScene, prepare_scene
 from graphwrit3r.model.training.cell_classes import object_classes, voxel_classes
 from graphwrit3r.schemas import BinRanges, SceneGraph
 

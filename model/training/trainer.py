@@ -18,11 +18,11 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from graphwrit3r.model.checkpoint import load_checkpoint, resolve_device, save_checkpoint
-from graphwrit3r.model.factory import new_model
-from graphwrit3r.model.memory import release_free_memory
+from graphwrit3r.memory import release_free_memory
+from graphwrit3r.model.checkpoint.factory import new_model
+from graphwrit3r.model.checkpoint.store import load_checkpoint, resolve_device, save_checkpoint
+from graphwrit3r.model.language.prompt import PromptBuilder
 from graphwrit3r.model.network import GraphWriterModel, alignment_pairs
-from graphwrit3r.model.prompt import PromptBuilder
 from graphwrit3r.model.synth import SynthConfig
 from graphwrit3r.model.training.cell_classes import cell_class_targets
 from graphwrit3r.model.training.config import TrainConfig

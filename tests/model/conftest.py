@@ -10,7 +10,7 @@ from graphwrit3r.model.io.types import GaussianSplat, PointCloud
 
 @pytest.fixture(scope="session")
 def tiny_checkpoint(tmp_path_factory):
-    from graphwrit3r.model.testing import make_random_checkpoint
+    from graphwrit3r.model.checkpoint.factory import make_random_checkpoint
 
     return make_random_checkpoint(tmp_path_factory.mktemp("tiny") / "ckpt", seed=0)
 

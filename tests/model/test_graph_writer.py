@@ -134,7 +134,7 @@ def test_should_stop_cancels(tiny_writer):
 
 def test_turned_scan_is_decoded_aligned_and_returned_in_its_own_frame(tiny_writer):
     """With ``align_walls`` the model reads the scan turned onto its walls, and every box is turned back."""
-    from graphwrit3r.model.alignment import scan_alignment
+    from graphwrit3r.model.preprocess.wall_alignment import scan_alignment
     from graphwrit3r.model.synth import SynthConfig, generate_scene, scene_seed
 
     cloud = generate_scene(scene_seed("test", 4), SynthConfig(make_gaussians=False, min_points=3000, max_points=4000)).point_cloud
@@ -218,7 +218,7 @@ def test_the_model_writes_only_its_trained_words_unless_asked_for_open_text(tiny
 def test_relationship_ids_survive_merging_in_either_pass(tiny_writer, monkeypatch):
     """A scripted decoder writes a chair twice: edges end on the kept chair, in both relation passes."""
     import graphwrit3r.model.graph_writer as graph_writer
-    from graphwrit3r.model.decoding import DecodeResult
+    from graphwrit3r.model.generation.decoding import DecodeResult
     from graphwrit3r.schemas import BinnedObject, BinnedRelationship
 
     chair = BinnedObject(id=0, label="chair", center=(100, 100, 20), size=(20, 20, 36), yaw=0)

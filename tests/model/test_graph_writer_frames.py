@@ -7,8 +7,8 @@ import json
 
 import numpy as np
 
-from graphwrit3r.model.duplicates import DuplicateMerger
 from graphwrit3r.model.evaluation.robustness.conditions import Y_DOWN_FILE
+from graphwrit3r.model.generation.merging import DuplicateMerger
 from graphwrit3r.model.preprocess.rigid import RigidTransform
 from graphwrit3r.schemas import GenerateOptions, SceneGraph, SceneObject
 

@@ -42,7 +42,7 @@ FAST_OPTIONS = '{"max_objects": 2, "max_relationships": 2, "max_new_tokens": 96,
 
 @pytest.fixture(scope="session")
 def checkpoint(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from graphwrit3r.model.testing import make_random_checkpoint
+    from graphwrit3r.model.checkpoint.factory import make_random_checkpoint
 
     return make_random_checkpoint(tmp_path_factory.mktemp("ckpt") / "tiny")
 

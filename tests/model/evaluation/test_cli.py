@@ -100,7 +100,7 @@ def test_missing_scans_are_skipped_and_gt_objects_are_passed(tmp_path, build):
 
 
 def test_eval_cli_runs_a_random_checkpoint_end_to_end(tmp_path, build):
-    from graphwrit3r.model.testing import make_random_checkpoint
+    from graphwrit3r.model.checkpoint.factory import make_random_checkpoint
 
     data, _ = dataset(tmp_path, build, with_scans=True)
     ckpt = make_random_checkpoint(tmp_path / "ckpt")

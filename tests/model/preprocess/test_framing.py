@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from graphwrit3r.model.inputs import prepare_scene
 from graphwrit3r.model.io.types import PointCloud
 from graphwrit3r.model.preprocess.framing import floor_height, isolated_mask, robust_framing
+from graphwrit3r.model.preprocess.scene import prepare_scene
 from graphwrit3r.model.synth import generate_scene, scene_seed
 from graphwrit3r.model.synth.scan_artifacts import ScanArtifacts, apply_artifacts
 

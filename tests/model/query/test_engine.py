@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from graphwrit3r.model.query import QueryConfig, QueryEngine, QueryError
-from graphwrit3r.model.text_embedding import TextEmbedder
+from graphwrit3r.model.query.text_embedding import TextEmbedder
 from graphwrit3r.schemas.query import QueryRequest
 
 from .conftest import LIVING_ROOM_OBJECTS, build_graph

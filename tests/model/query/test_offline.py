@@ -7,7 +7,7 @@ import socket
 import pytest
 
 from graphwrit3r.model.query import QueryEngine
-from graphwrit3r.model.text_embedding import TextEmbedder
+from graphwrit3r.model.query.text_embedding import TextEmbedder
 from graphwrit3r.schemas.graph import SceneGraph
 from graphwrit3r.schemas.query import QueryRequest
 

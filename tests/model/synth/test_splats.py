@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from graphwrit3r.model.alignment import turn_about_z, wrap_quarter_turn
+from graphwrit3r.model.preprocess.wall_alignment import turn_about_z, wrap_quarter_turn
 
 from .conftest import light_scenes
 

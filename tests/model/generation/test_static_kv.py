@@ -5,9 +5,9 @@ from __future__ import annotations
 import torch
 from transformers import DynamicCache
 
-from graphwrit3r.model.decoding import DecodeRequest, decode
-from graphwrit3r.model.factory import new_model
-from graphwrit3r.model.static_kv import StaticKVDecoder
+from graphwrit3r.model.checkpoint.factory import new_model
+from graphwrit3r.model.generation.decoding import DecodeRequest, decode
+from graphwrit3r.model.generation.static_kv import StaticKVDecoder
 from graphwrit3r.schemas import GenerateOptions
 
 

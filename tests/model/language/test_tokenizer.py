@@ -1,5 +1,5 @@
-from graphwrit3r.model.factory import new_tokenizer
-from graphwrit3r.model.tokenizer import JSON_PIECES, bin_token_ids, single_token_ids
+from graphwrit3r.model.checkpoint.factory import new_tokenizer
+from graphwrit3r.model.language.tokenizer import JSON_PIECES, bin_token_ids, single_token_ids
 
 
 def test_bins_and_pieces_are_single_tokens_and_text_round_trips():

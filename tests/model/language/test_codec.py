@@ -1,6 +1,6 @@
 import math
 
-from graphwrit3r.model.language import (
+from graphwrit3r.model.language.codec import (
     OBJECT_PATTERN,
     binned_object_to_scene,
     binned_to_text,

@@ -13,9 +13,9 @@ from pathlib import Path
 import torch
 from safetensors.torch import load_file, save_file
 
-from graphwrit3r.model.config import GraphWriterConfig, LLMConfig
+from graphwrit3r.model.checkpoint.config import GraphWriterConfig, LLMConfig
+from graphwrit3r.model.language.tokenizer import POINT_END, POINT_START, load_tokenizer
 from graphwrit3r.model.network import GraphWriterModel
-from graphwrit3r.model.tokenizer import POINT_END, POINT_START, load_tokenizer
 
 MODEL_TYPE = "graphwrit3r"
 SPATIALLM_MODEL_TYPE = "spatiallm_qwen"

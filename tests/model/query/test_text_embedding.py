@@ -1,6 +1,6 @@
 import numpy as np
 
-from graphwrit3r.model.text_embedding import EMBEDDING_DIM, TextEmbedder
+from graphwrit3r.model.query.text_embedding import EMBEDDING_DIM, TextEmbedder
 
 
 def test_embeddings_are_normalised_and_synonyms_are_closer(monkeypatch):

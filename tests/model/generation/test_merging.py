@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from graphwrit3r.model.duplicates import DuplicateMerger, merge_duplicates
+from graphwrit3r.model.generation.merging import DuplicateMerger, merge_duplicates
 from graphwrit3r.schemas.graph import Relationship, SceneObject
 
 

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import torch
 
-from graphwrit3r.model.checkpoint import load_checkpoint, save_checkpoint
-from graphwrit3r.model.factory import new_model
-from graphwrit3r.model.inputs import prepare_scene
-from graphwrit3r.model.position_code import sinusoidal_bin_codes
-from graphwrit3r.model.tokenizer import bin_token_ids
+from graphwrit3r.model.checkpoint.factory import new_model
+from graphwrit3r.model.checkpoint.store import load_checkpoint, save_checkpoint
+from graphwrit3r.model.language.tokenizer import bin_token_ids
+from graphwrit3r.model.network import sinusoidal_bin_codes
+from graphwrit3r.model.preprocess.scene import prepare_scene
 
-from .conftest import random_room, splats_from
+from ..conftest import random_room, splats_from
 
 
 def test_bin_codes_make_near_bins_more_alike_than_far_ones():
@@ -83,7 +83,7 @@ def test_scan_tokens_carry_their_position_code():
 
 
 def test_fusion_averages_positions_of_colocated_tokens():
-    from graphwrit3r.model.fusion import CellTokens, fuse
+    from graphwrit3r.model.network import CellTokens, fuse
 
     coords = torch.tensor([[0, 0, 0], [0, 0, 1]])
     a = CellTokens(coords, torch.zeros(2, 4), torch.tensor([[0.1, 0.1, 0.1], [0.1, 0.1, 0.9]]))

@@ -6,11 +6,20 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from graphwrit3r.cli_output import EXIT_BAD_INPUT
 from graphwrit3r.model.io import write_point_cloud_ply, write_splat_file
 from graphwrit3r.schemas import SceneGraph
 
-from .conftest import random_room, splats_from
+from .model.conftest import random_room, splats_from
+
+
+@pytest.fixture(scope="module")
+def tiny_checkpoint(tmp_path_factory):
+    from graphwrit3r.model.checkpoint.factory import make_random_checkpoint
+
+    return make_random_checkpoint(tmp_path_factory.mktemp("tiny") / "ckpt", seed=0)
 
 
 def _infer(*args: str) -> subprocess.CompletedProcess:

@@ -67,7 +67,7 @@ class GraphWriterConfig:
     prompt: str = DEFAULT_PROMPT
     cell_size: float = 0.025
     bin_origin_margin: float = 0.25  # position bin 0 lies this far below the grid origin
-    framing: str = "robust"  # how the grid origin is found (model/inputs.py FRAMINGS)
+    framing: str = "robust"  # how the grid origin is found (model/preprocess/scene.py FRAMINGS)
     max_input_voxels: int = 24000  # per modality; larger scans are subsampled reproducibly
     # LayerNorm on each encoder's tokens before fusion/projection. Without it the point tokens'
     # shared offset grew ~700x during CPU training until every scan token looked alike to the LLM.

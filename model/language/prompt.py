@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import torch
 
-from graphwrit3r.model.language import objects_prefix_text
+from graphwrit3r.model.language.codec import objects_prefix_text
 from graphwrit3r.schemas.decoder_language import BinnedObject
 
 POINTS_SLOT = "{points}"

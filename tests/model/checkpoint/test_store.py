@@ -9,11 +9,11 @@ import pytest
 import torch
 from safetensors.torch import save_file
 
-from graphwrit3r.model.checkpoint import load_checkpoint, map_spatiallm_state_dict, spatiallm_config
-from graphwrit3r.model.factory import new_model, new_tokenizer
+from graphwrit3r.model.checkpoint.factory import new_model, new_tokenizer
+from graphwrit3r.model.checkpoint.store import load_checkpoint, map_spatiallm_state_dict, spatiallm_config
 from graphwrit3r.model.network import GraphWriterModel
 
-MANIFEST = Path(__file__).resolve().parents[3] / "shared" / "parity" / "spatiallm11_full_state_dict_manifest.json"
+MANIFEST = Path(__file__).resolve().parents[4] / "shared" / "parity" / "spatiallm11_full_state_dict_manifest.json"
 
 
 def _spatiallm_raw_config(llm: dict, point_config: dict | None = None) -> dict:
@@ -84,11 +84,11 @@ def test_unknown_model_type_is_refused(tmp_path):
 
 
 def test_config_changes_give_fine_tokens_that_start_from_the_coarse_projection(tiny_checkpoint, tmp_path):
-    from graphwrit3r.model.checkpoint import save_checkpoint
+    from graphwrit3r.model.checkpoint.store import save_checkpoint
     from graphwrit3r.model.graph_writer import GraphWriter
-    from graphwrit3r.model.inputs import prepare_scene
+    from graphwrit3r.model.preprocess.scene import prepare_scene
 
-    from .conftest import random_room, splats_from
+    from ..conftest import random_room, splats_from
 
     coarse, _ = load_checkpoint(tiny_checkpoint, device="cpu")
     fine, tokenizer = load_checkpoint(tiny_checkpoint, device="cpu", config_changes={"fine_tokens": True})

@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from graphwrit3r.model.alignment import (
+from graphwrit3r.model.io.types import GaussianSplat, PointCloud
+from graphwrit3r.model.preprocess.wall_alignment import (
     YawAlignment,
     estimate_wall_yaw,
     scan_alignment,
@@ -15,7 +16,6 @@ from graphwrit3r.model.alignment import (
     turn_quaternions,
     wrap_quarter_turn,
 )
-from graphwrit3r.model.io.types import GaussianSplat, PointCloud
 from graphwrit3r.model.synth import SynthConfig, generate_scene, scene_seed
 from graphwrit3r.schemas import GivenObject, SceneObject
 

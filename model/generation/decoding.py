@@ -21,15 +21,15 @@ import numpy as np
 import torch
 from transformers import DynamicCache
 
-from graphwrit3r.model.grammar import BinVocabulary, objects_grammar, relationships_grammar
-from graphwrit3r.model.language import (
+from graphwrit3r.model.generation.static_kv import StaticKVDecoder, supports_static_kv
+from graphwrit3r.model.language.codec import (
     OBJECT_PATTERN,
     RELATIONSHIP_PATTERN,
     RELATIONSHIPS_OPEN,
     parse_object,
     parse_relationship,
 )
-from graphwrit3r.model.static_kv import StaticKVDecoder, supports_static_kv
+from graphwrit3r.model.language.grammar import BinVocabulary, objects_grammar, relationships_grammar
 from graphwrit3r.schemas.decoder_language import BinnedObject, BinnedRelationship
 from graphwrit3r.schemas.options import GenerateOptions
 
@@ -380,7 +380,7 @@ def decode(
 ) -> Iterator[DecodeEvent | tuple[int, DecodeResult]]:
     """Decode all requests together; yields events, and ``(index, DecodeResult)`` as each scene ends.
 
-    ``static_kv``: the preallocated KV cache (``model/static_kv.py``) or the HF forward; None
+    ``static_kv``: the preallocated KV cache (``model/generation/static_kv.py``) or the HF forward; None
     picks by ``use_static_kv``. Runs on ``decode_threads(llm)`` threads, restored when it ends.
     """
     threads = decode_threads(llm)

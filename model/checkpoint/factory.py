@@ -9,12 +9,11 @@ from dataclasses import replace
 
 import torch
 
-from graphwrit3r.model.config import GraphWriterConfig, LLMConfig
+from graphwrit3r.model.checkpoint.config import GraphWriterConfig, LLMConfig
 from graphwrit3r.model.encoders import encoder_config
 from graphwrit3r.model.encoders.config import SPLAT_IN_CHANNELS
-from graphwrit3r.model.network import GraphWriterModel
-from graphwrit3r.model.position_code import sinusoidal_bin_codes
-from graphwrit3r.model.tokenizer import POINT_END, POINT_START, bin_token_ids, build_tokenizer
+from graphwrit3r.model.language.tokenizer import POINT_END, POINT_START, bin_token_ids, build_tokenizer
+from graphwrit3r.model.network import GraphWriterModel, sinusoidal_bin_codes
 from graphwrit3r.schemas.vocab import object_classes_3dssg, predicates_3dssg
 
 LLM_SIZES: dict[str, LLMConfig] = {
@@ -58,7 +57,7 @@ def new_tokenizer():
 
 
 def _init_bin_embeddings(model: GraphWriterModel, tokenizer) -> None:
-    """Start the bin tokens as the smooth position code (see ``model/position_code.py``)."""
+    """Start the bin tokens as the smooth position code (``position code`` in ``model/network.py``)."""
     ids = bin_token_ids(tokenizer, model.config.bins.num_bins)
     if ids is None:
         return

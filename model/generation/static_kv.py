@@ -5,7 +5,7 @@ arithmetic (the bundled 4-layer model spends most of a step building masks, posi
 embeddings and growing the ``DynamicCache`` by concatenation). Here the keys and values are
 written in place into buffers allocated once, the rotary table is computed once, the causal
 mask is a view of one precomputed matrix, and the layers are called as plain tensor ops on the
-HF modules' own weights, so the logits are the HF model's (``tests/model/test_static_kv.py``).
+HF modules' own weights, so the logits are the HF model's (``tests/model/generation/test_static_kv.py``).
 
 Rows of a batch share one write position: every forward appends ``width`` slots to every row,
 and slots a row did not fill (left padding, a shorter feed) are masked out as keys.

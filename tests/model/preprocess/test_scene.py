@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from graphwrit3r.model.inputs import prepare_scene
 from graphwrit3r.model.io.types import PointCloud
+from graphwrit3r.model.preprocess.scene import prepare_scene
 
 
 def test_the_prepared_scene_maps_every_sample_to_its_kept_voxel():

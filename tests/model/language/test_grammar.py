@@ -7,11 +7,11 @@ import re
 import pytest
 from pydantic import ValidationError
 
-from graphwrit3r.model.grammar import BinVocabulary, objects_grammar, relationships_grammar
+from graphwrit3r.model.language.grammar import BinVocabulary, objects_grammar, relationships_grammar
 from graphwrit3r.schemas import GenerateOptions, GivenObject
 from graphwrit3r.schemas.options import MAX_LABELS, MAX_OBJECTS, MAX_PREDICATES, MAX_RELATIONSHIPS
 
-from .conftest import random_room
+from ..conftest import random_room
 
 REL = '{"subject":%d,"predicate":"near","object":%d}'
 OBJ = '{"id":%d,"label":"chair","center":[1,2,3],"size":[4,5,6],"yaw":7}'
