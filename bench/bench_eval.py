@@ -27,8 +27,9 @@ from pathlib import Path
 import numpy as np
 
 from graphwrit3r.model.evaluation import score_scene
-from graphwrit3r.model.evaluation.boxes import Box, box_iou, iou_matrix
 from graphwrit3r.model.evaluation.semantic import triplet_rank
+from graphwrit3r.model.geometry.box import Box
+from graphwrit3r.model.geometry.iou import box_iou, iou_matrix
 from graphwrit3r.schemas.graph import Relationship, SceneGraph, SceneObject
 from graphwrit3r.schemas.vocab import object_classes_3dssg, predicates_3dssg
 

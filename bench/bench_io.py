@@ -18,7 +18,7 @@ from timing import best_of
 
 from graphwrit3r.model.io import PointCloud, read_point_cloud, write_point_cloud_ply
 from graphwrit3r.model.io.ply_header import parse_ply_header
-from graphwrit3r.model.preprocess.voxelize import cell_keys, shared_grid, voxelize
+from graphwrit3r.model.io.voxelize import cell_keys, shared_grid, voxelize
 
 RESULTS = Path(__file__).resolve().parent / "results" / "bench_io.json"
 

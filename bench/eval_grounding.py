@@ -31,7 +31,8 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from graphwrit3r.model.evaluation.boxes import Box, iou_matrix
+from graphwrit3r.model.geometry.box import Box
+from graphwrit3r.model.geometry.iou import iou_matrix
 from graphwrit3r.model.grounding.scene import SceneGrounding
 from graphwrit3r.model.io.types import PointCloud
 from graphwrit3r.model.synth import SynthConfig, generate_scene, scene_seed

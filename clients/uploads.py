@@ -10,20 +10,23 @@ import os
 import tempfile
 from contextlib import ExitStack
 from pathlib import Path
-from typing import IO, TYPE_CHECKING, Any, Union
+from typing import IO, Any, Protocol, runtime_checkable
 
 from .errors import INVALID_INPUT, GraphWriterError
 
-if TYPE_CHECKING:  # importing graphwrit3r.model loads torch; a client that uploads files never needs it
-    from graphwrit3r.model.io.types import GaussianSplat, PointCloud
+
+@runtime_checkable
+class ArrayScan(Protocol):
+    """The readers' ``PointCloud`` / ``GaussianSplat``, matched by shape so the clients never import the model."""
+
+    modality: str
+
+    def write_ply(self, path: str | os.PathLike[str]) -> None: ...
+
 
 # What may be passed as a scan: a path, raw bytes, an open binary file, ``(filename, bytes|file)``,
 # or the readers' own array containers.
-ScanSource = Union[  # noqa: UP007 - forward references to types we must not import eagerly
-    str, os.PathLike[str], bytes, IO[bytes], tuple[str, bytes | IO[bytes]], "PointCloud", "GaussianSplat"
-]
-ARRAY_TYPES = ("PointCloud", "GaussianSplat")
-ARRAY_MODULE = "graphwrit3r.model.io.types"
+ScanSource = str | os.PathLike[str] | bytes | IO[bytes] | tuple[str, bytes | IO[bytes]] | ArrayScan
 
 POINT_CLOUD_FIELD = "point_cloud"
 GAUSSIANS_FIELD = "gaussians"
@@ -34,24 +37,18 @@ FilePart = tuple[str, tuple[str, Any, str]]
 
 
 def _is_array_scan(scan: object) -> bool:
-    """True for the readers' containers, checked without importing them (and so torch)."""
-    return type(scan).__name__ in ARRAY_TYPES and type(scan).__module__ == ARRAY_MODULE
+    """True for the readers' containers (their ``modality`` is one of the two upload fields)."""
+    return isinstance(scan, ArrayScan) and scan.modality in (POINT_CLOUD_FIELD, GAUSSIANS_FIELD)
 
 
-def _array_part(stack: ExitStack, field: str, scan: PointCloud | GaussianSplat) -> FilePart:
-    from graphwrit3r.model.io.ply_write import write_gaussians_ply, write_point_cloud_ply
-    from graphwrit3r.model.io.types import GaussianSplat, PointCloud
-
-    if field == POINT_CLOUD_FIELD and not isinstance(scan, PointCloud):
+def _array_part(stack: ExitStack, field: str, scan: ArrayScan) -> FilePart:
+    if field == POINT_CLOUD_FIELD and scan.modality != POINT_CLOUD_FIELD:
         raise GraphWriterError(INVALID_INPUT, "point_cloud must be a PointCloud, not a GaussianSplat")
-    if field == GAUSSIANS_FIELD and not isinstance(scan, GaussianSplat):
+    if field == GAUSSIANS_FIELD and scan.modality != GAUSSIANS_FIELD:
         raise GraphWriterError(INVALID_INPUT, "gaussians must be a GaussianSplat, not a PointCloud")
     tmp_dir = stack.enter_context(tempfile.TemporaryDirectory(prefix="graphwrit3r-upload-"))
     path = Path(tmp_dir) / f"{field}.ply"
-    if isinstance(scan, PointCloud):
-        write_point_cloud_ply(path, scan)
-    else:
-        write_gaussians_ply(path, scan)
+    scan.write_ply(path)
     return field, (path.name, stack.enter_context(open(path, "rb")), OCTET)
 
 

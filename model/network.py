@@ -28,6 +28,7 @@ from transformers import Qwen2ForCausalLM
 
 from graphwrit3r.model.checkpoint.config import GraphWriterConfig
 from graphwrit3r.model.encoders import EncoderConfig, build_point_encoder, build_splat_encoder
+from graphwrit3r.model.io.voxelize import cell_keys
 from graphwrit3r.model.preprocess.scene import EncoderInput, PreparedScene
 
 # --- position code ---------------------------------------------------------------
@@ -53,6 +54,9 @@ def sinusoidal_bin_codes(num_bins: int, dim: int, std: float) -> torch.Tensor:
 # --- fusion ------------------------------------------------------------------------
 
 
+TOKEN_KEY_RANGE = 1 << 21  # cell coordinates below 2^21 per axis: room for any grid the voxelizer allows
+
+
 @dataclass
 class CellTokens:
     """Tokens of one scene: ``coords`` [K, 3] (long) and ``tokens`` [K, D], coords sorted lexicographically."""
@@ -64,15 +68,9 @@ class CellTokens:
     voxel_cell: torch.Tensor | None = None  # [N] row of each input voxel's fine cell (fine tokens, one modality)
 
 
-def cell_keys(coords: torch.Tensor) -> torch.Tensor:
-    """A unique int64 per cell that sorts like lexicographic (x, y, z)."""
-    c = coords.long()
-    return (c[:, 0] << 42) | (c[:, 1] << 21) | c[:, 2]
-
-
 def colocated(point: CellTokens, splat: CellTokens) -> tuple[torch.Tensor, torch.Tensor]:
     """Index pairs (into point, into splat) of cells both modalities occupy, in cell order."""
-    pk, sk = cell_keys(point.coords), cell_keys(splat.coords)
+    pk, sk = cell_keys(point.coords, TOKEN_KEY_RANGE), cell_keys(splat.coords, TOKEN_KEY_RANGE)
     if pk.numel() == 0 or sk.numel() == 0:
         empty = torch.zeros(0, dtype=torch.long, device=pk.device)
         return empty, empty

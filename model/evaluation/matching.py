@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from .boxes import center_distances
+from graphwrit3r.model.geometry.iou import center_distances
 
 _FORBIDDEN = 1e6
 

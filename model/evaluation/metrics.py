@@ -34,10 +34,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from graphwrit3r.model.geometry.box import Box
+from graphwrit3r.model.geometry.iou import iou_matrix
 from graphwrit3r.schemas.graph import SceneGraph
 from graphwrit3r.schemas.vocab import object_classes_3dssg, predicates_3dssg
 
-from .boxes import Box, iou_matrix
 from .config import MultiPredicate, ScoreConfig
 from .matching import detection_matches, match_objects
 from .per_class import ClassCounts, scene_class_counts

@@ -21,7 +21,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .boxes import Box, center_distances
+from graphwrit3r.model.geometry.box import Box
+from graphwrit3r.model.geometry.iou import center_distances
+
 from .matching import detection_true_positives
 from .table import format_percent
 

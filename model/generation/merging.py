@@ -17,7 +17,8 @@ of repeats shows the decoder has stopped adding anything (``GenerateOptions.max_
 
 from __future__ import annotations
 
-from graphwrit3r.model.evaluation.boxes import Box, box_iou
+from graphwrit3r.model.geometry.box import Box
+from graphwrit3r.model.geometry.iou import box_iou
 from graphwrit3r.schemas.graph import Relationship, SceneObject
 
 

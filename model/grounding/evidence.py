@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import Box
+from graphwrit3r.model.geometry.box import Box
 
 PATCH_SIZE = 0.1
 MAX_PATCHES = 8

@@ -49,7 +49,7 @@ import math
 
 import numpy as np
 
-from .geometry import Box, box_overlap_depth, footprint_gap
+from graphwrit3r.model.geometry.box import Box, box_overlap_depth, footprint_gap
 
 REST_TOL = 0.01
 LYING_RATIO = 0.3

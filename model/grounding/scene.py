@@ -19,10 +19,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from graphwrit3r.model.geometry.box import Box
 from graphwrit3r.schemas.graph import GraphWarning, Relationship, SceneObject
 
 from .evidence import ObjectEvidence, ScanCells, object_evidence
-from .geometry import Box
 from .predicates import consistency
 from .room import RoomStructure, room_structure
 

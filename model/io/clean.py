@@ -13,7 +13,7 @@ import numpy as np
 
 from graphwrit3r.model.io.errors import ScanErrorCode, scan_error
 from graphwrit3r.model.io.types import GaussianSplat, PointCloud, ReadReport
-from graphwrit3r.model.preprocess.voxelize import GridSpec, cell_keys, voxelize
+from graphwrit3r.model.io.voxelize import GridSpec, cell_keys, voxelize
 
 MAX_KEY_COORD = 1 << 20  # cells per axis for which int64 cell keys cannot overflow
 MAX_SEARCH_STEPS = 24

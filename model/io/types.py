@@ -6,6 +6,7 @@ docstring for formats whose frame convention differs).
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -49,6 +50,12 @@ class PointCloud:
     def __len__(self) -> int:
         return int(self.xyz.shape[0])
 
+    def write_ply(self, path: str | os.PathLike) -> None:
+        """Binary PLY (what the clients upload for in-memory arrays, without importing the readers)."""
+        from graphwrit3r.model.io.ply_write import write_point_cloud_ply
+
+        write_point_cloud_ply(path, self)
+
 
 @dataclass
 class GaussianSplat:
@@ -69,6 +76,12 @@ class GaussianSplat:
 
     def __len__(self) -> int:
         return int(self.xyz.shape[0])
+
+    def write_ply(self, path: str | os.PathLike) -> None:
+        """INRIA 3DGS binary PLY (what the clients upload for in-memory arrays)."""
+        from graphwrit3r.model.io.ply_write import write_gaussians_ply
+
+        write_gaussians_ply(path, self)
 
 
 Scan = PointCloud | GaussianSplat

@@ -7,9 +7,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from graphwrit3r.model.io.types import GaussianSplat, PointCloud
+from graphwrit3r.model.io.voxelize import GridSpec, Voxels, shared_grid, subsample_voxels, voxelize
 from graphwrit3r.model.preprocess.framing import robust_framing
 from graphwrit3r.model.preprocess.rigid import RigidTransform
-from graphwrit3r.model.preprocess.voxelize import GridSpec, Voxels, shared_grid, subsample_voxels, voxelize
 from graphwrit3r.model.preprocess.wall_alignment import YawAlignment
 
 FRAMINGS = ("robust", "extent")  # see model/preprocess/framing.py; "extent": the minimum corner of all points

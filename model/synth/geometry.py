@@ -1,4 +1,4 @@
-"""Yaw helpers of the generator; the oriented box and its measures live in ``model/grounding/geometry.py``.
+"""Yaw helpers of the generator; the oriented box and its measures are ``model/geometry/box.py``.
 
 Every solid in a synthetic room is a box whose yaw is the yaw of the object it belongs to,
 so one small set of box functions serves placement, relationship rules and sampling.
@@ -10,10 +10,7 @@ import math
 
 import numpy as np
 
-from graphwrit3r.model.grounding.geometry import Box, box_overlap_depth, footprint_gap
 from graphwrit3r.schemas.graph import wrap_yaw
-
-__all__ = ["Box", "box_overlap_depth", "canonical_yaw", "footprint_gap", "rotate_xy"]
 
 
 def rotate_xy(xy: np.ndarray, yaw: float) -> np.ndarray:
@@ -23,7 +20,7 @@ def rotate_xy(xy: np.ndarray, yaw: float) -> np.ndarray:
     return np.stack([c * xy[..., 0] - s * xy[..., 1], s * xy[..., 0] + c * xy[..., 1]], axis=-1)
 
 
-def canonical_yaw(yaw: float, size: tuple[float, float, float], period: float) -> tuple[float, tuple]:
+def fold_symmetric_yaw(yaw: float, size: tuple[float, float, float], period: float) -> tuple[float, tuple]:
     """Fold a box's yaw into (-period/2, period/2] using its symmetry (period pi/2, pi or 2 pi).
 
     With period pi (objects without a front) the box is first turned so size[0] is its longer

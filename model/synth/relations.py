@@ -47,6 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from graphwrit3r.model.geometry.box import Box, footprint_gap
 from graphwrit3r.model.grounding.predicates import (
     EMBED_MIN,
     FLOOR_TOL,
@@ -67,7 +68,6 @@ from graphwrit3r.model.grounding.predicates import (
 from graphwrit3r.schemas.vocab import predicates_3dssg
 
 from .config import SynthConfig
-from .geometry import Box, footprint_gap
 from .parts import Kind
 from .world import WorldObject
 

@@ -2,7 +2,7 @@
 positive coordinates, and turn every placed template into world boxes.
 
 The object's box in the graph is its template's bounding box with the yaw folded by the
-object's symmetry (see :func:`geometry.canonical_yaw`), so it is predictable from geometry.
+object's symmetry (see :func:`geometry.fold_symmetric_yaw`), so it is predictable from geometry.
 """
 
 from __future__ import annotations
@@ -12,7 +12,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .geometry import Box, canonical_yaw, rotate_xy
+from graphwrit3r.model.geometry.box import Box
+
+from .geometry import fold_symmetric_yaw, rotate_xy
 from .layout import Placed, RoomLayout
 from .parts import Kind, Part, Symmetry
 from .room import WallEdge
@@ -74,7 +76,7 @@ def _world_object(p: Placed, frame: RoomFrame) -> WorldObject:
         parts.append(Box((float(wxy[0]), float(wxy[1]), float(p.position[2] + local[2])), part.size, yaw))
     size = p.template.size
     wxy = frame.xy(p.position[:2])
-    folded_yaw, folded_size = canonical_yaw(yaw, size, p.template.symmetry.value)
+    folded_yaw, folded_size = fold_symmetric_yaw(yaw, size, p.template.symmetry.value)
     box = Box((float(wxy[0]), float(wxy[1]), float(p.position[2] + size[2] / 2)), folded_size, folded_yaw)
     return WorldObject(p.template.label, p.kind, box, tuple(parts), p.template.parts, p.parent, p.wall,
                        p.template.symmetry == Symmetry.NONE)

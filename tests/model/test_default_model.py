@@ -8,7 +8,8 @@ import numpy as np
 
 from graphwrit3r.model import GraphWriter
 from graphwrit3r.model.checkpoint.store import default_model_dir
-from graphwrit3r.model.evaluation.boxes import Box, iou_matrix
+from graphwrit3r.model.geometry.box import Box
+from graphwrit3r.model.geometry.iou import iou_matrix
 from graphwrit3r.model.preprocess.wall_alignment import wrap_quarter_turn
 from graphwrit3r.model.synth import SynthConfig, generate_scene, scene_seed
 from graphwrit3r.schemas import GenerateOptions, SceneGraph

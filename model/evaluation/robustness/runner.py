@@ -17,11 +17,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from graphwrit3r.model.evaluation.boxes import Box, iou_matrix
 from graphwrit3r.model.evaluation.config import ScoreConfig
 from graphwrit3r.model.evaluation.matching import match_objects
 from graphwrit3r.model.evaluation.metrics import SceneScores, score_scene, summarize
 from graphwrit3r.model.evaluation.runner import EvalModality
+from graphwrit3r.model.geometry.box import Box
+from graphwrit3r.model.geometry.iou import iou_matrix
 from graphwrit3r.model.synth import SynthConfig, SyntheticScene, generate_scene, scene_seed
 from graphwrit3r.model.synth.parts import Kind
 from graphwrit3r.schemas.graph import SceneGraph

@@ -6,8 +6,9 @@ import itertools
 
 import numpy as np
 
-from graphwrit3r.model.evaluation.boxes import Box, iou_matrix
 from graphwrit3r.model.evaluation.matching import match_objects
+from graphwrit3r.model.geometry.box import Box
+from graphwrit3r.model.geometry.iou import iou_matrix
 
 
 def _box(x: float, y: float, z: float, sx: float, sy: float, sz: float) -> Box:

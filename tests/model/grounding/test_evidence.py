@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
+from graphwrit3r.model.geometry.box import Box
 from graphwrit3r.model.grounding.evidence import SUPPORT_BAND, ScanCells, evidence_score, object_evidence
-from graphwrit3r.model.grounding.geometry import Box
 
 CELL = 0.025
 

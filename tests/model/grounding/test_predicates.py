@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from graphwrit3r.model.grounding.geometry import Box
+from graphwrit3r.model.geometry.box import Box
 from graphwrit3r.model.grounding.predicates import (
     HEIGHT_MIN,
     JUDGED,

@@ -3,14 +3,15 @@ import math
 import numpy as np
 import pytest
 
-from graphwrit3r.model.synth.geometry import Box, box_overlap_depth, canonical_yaw, footprint_gap
+from graphwrit3r.model.geometry.box import Box, box_overlap_depth, footprint_gap
+from graphwrit3r.model.synth.geometry import fold_symmetric_yaw
 
 
 @pytest.mark.parametrize("yaw", np.linspace(-7, 7, 29))
 @pytest.mark.parametrize("period", [math.pi / 2, math.pi, 2 * math.pi])
-def test_canonical_yaw_describes_the_same_box(yaw, period):
+def test_fold_symmetric_yaw_describes_the_same_box(yaw, period):
     size = (2.0, 1.0, 0.5)
-    folded, fsize = canonical_yaw(float(yaw), size, period)
+    folded, fsize = fold_symmetric_yaw(float(yaw), size, period)
     assert -period / 2 - 1e-9 < folded <= period / 2 + 1e-9
     assert -math.pi < folded <= math.pi
     a, b = Box((0, 0, 0), size, float(yaw)), Box((0, 0, 0), fsize, folded)
@@ -21,7 +22,7 @@ def test_canonical_yaw_describes_the_same_box(yaw, period):
 
 
 def test_half_period_puts_longer_side_first():
-    _, size = canonical_yaw(0.3, (0.5, 1.5, 1.0), math.pi)
+    _, size = fold_symmetric_yaw(0.3, (0.5, 1.5, 1.0), math.pi)
     assert size[0] >= size[1]
 
 

@@ -7,7 +7,7 @@ from functools import cache
 
 import pytest
 
-from graphwrit3r.model.grounding.geometry import Box
+from graphwrit3r.model.geometry.box import Box
 from graphwrit3r.model.grounding.predicates import consistency, is_higher, is_inside, is_smaller, side_of
 from graphwrit3r.model.synth import SynthConfig, SynthConfigError, generate_scene, scene_seed
 

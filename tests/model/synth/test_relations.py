@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from graphwrit3r.model.synth.geometry import Box
+from graphwrit3r.model.geometry.box import Box
 from graphwrit3r.model.synth.relations import (
     LYING_RATIO,
     REST_TOL,

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from graphwrit3r.model.synth.geometry import Box
+from graphwrit3r.model.geometry.box import Box
 
 from .conftest import noiseless_scenes
 

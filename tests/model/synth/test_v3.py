@@ -9,9 +9,9 @@ from functools import cache
 import numpy as np
 import pytest
 
+from graphwrit3r.model.geometry.box import Box, footprint_gap
 from graphwrit3r.model.synth import SynthConfig, SynthConfigError, catalog, generate_scene, scene_seed
 from graphwrit3r.model.synth.config import GENERATOR_PRESETS
-from graphwrit3r.model.synth.geometry import Box, footprint_gap
 from graphwrit3r.model.synth.layout import _Furnisher, room_aabb
 from graphwrit3r.model.synth.parts import Kind
 from graphwrit3r.model.synth.room import draw_shape

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from graphwrit3r.model.preprocess.voxelize import GridSpec, voxelize
+from graphwrit3r.model.io.voxelize import GridSpec, voxelize
 from graphwrit3r.model.training.cell_classes import cell_class_targets, object_classes, voxel_classes
 from graphwrit3r.schemas import SceneGraph, SceneObject
 

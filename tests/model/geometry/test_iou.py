@@ -3,7 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from graphwrit3r.model.evaluation.boxes import Box, box_iou, clip_convex, iou_matrix, polygon_area
+from graphwrit3r.model.geometry.box import Box
+from graphwrit3r.model.geometry.iou import box_iou, clip_convex, iou_matrix, polygon_area
 
 
 def monte_carlo_iou(a: Box, b: Box, n: int = 1_000_000, seed: int = 0) -> float:

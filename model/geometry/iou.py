@@ -10,48 +10,13 @@ or two.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
-from graphwrit3r.schemas.graph import SceneObject
+from graphwrit3r.model.geometry.box import Box
 
 _EPS = 1e-12
-
-
-@dataclass(frozen=True)
-class Box:
-    """An oriented box: centre (x, y, z), extents (dx, dy, dz) along its own axes, yaw about +z."""
-
-    center: tuple[float, float, float]
-    size: tuple[float, float, float]
-    yaw: float = 0.0
-
-    @classmethod
-    def from_object(cls, obj: SceneObject) -> Box:
-        return cls(tuple(map(float, obj.center)), tuple(map(float, obj.size)), float(obj.yaw))
-
-    @property
-    def volume(self) -> float:
-        return self.size[0] * self.size[1] * self.size[2]
-
-    def footprint(self) -> list[tuple[float, float]]:
-        """The four xy corners, counter-clockwise."""
-        cx, cy, _ = self.center
-        hx, hy = self.size[0] / 2, self.size[1] / 2
-        c, s = math.cos(self.yaw), math.sin(self.yaw)
-        local = ((-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy))
-        return [(cx + c * u - s * v, cy + s * u + c * v) for u, v in local]
-
-    def contains(self, points: np.ndarray) -> np.ndarray:
-        """Boolean mask of the rows of ``points`` [N, 3] inside the box (used by tests and checks)."""
-        d = points - np.asarray(self.center)
-        c, s = math.cos(self.yaw), math.sin(self.yaw)
-        u = c * d[:, 0] + s * d[:, 1]
-        v = -s * d[:, 0] + c * d[:, 1]
-        return (np.abs(u) <= self.size[0] / 2) & (np.abs(v) <= self.size[1] / 2) & (np.abs(d[:, 2]) <= self.size[2] / 2)
 
 
 def polygon_area(poly: Sequence[tuple[float, float]]) -> float:

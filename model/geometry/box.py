@@ -1,7 +1,8 @@
-"""Oriented boxes (yaw about +z only) and the few measures the geometric predicate rules need.
+"""The oriented box (yaw about +z only) and the few measures the geometric predicate rules need.
 
-Shared by the generator's ground truth (``model/synth``) and grounding at inference, so both
-measure contact, gaps and overlap the same way.
+One box for every part of the model: duplicate merging and evaluation (exact IoU, ``iou.py``), the
+generator's ground truth (``model/synth``) and grounding at inference, so all of them measure
+overlap, contact and gaps the same way.
 """
 
 from __future__ import annotations
@@ -11,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from graphwrit3r.schemas.graph import SceneObject
+
 
 @dataclass(frozen=True)
 class Box:
@@ -18,7 +21,11 @@ class Box:
 
     center: tuple[float, float, float]
     size: tuple[float, float, float]
-    yaw: float
+    yaw: float = 0.0
+
+    @classmethod
+    def from_object(cls, obj: SceneObject) -> Box:
+        return cls(tuple(map(float, obj.center)), tuple(map(float, obj.size)), float(obj.yaw))
 
     @property
     def bottom(self) -> float:
@@ -53,6 +60,22 @@ class Box:
     def contains_xy(self, xy: np.ndarray, margin: float = 0.0) -> np.ndarray:
         local = self.to_local_xy(xy)
         return (np.abs(local[:, 0]) <= self.size[0] / 2 + margin) & (np.abs(local[:, 1]) <= self.size[1] / 2 + margin)
+
+    def footprint(self) -> list[tuple[float, float]]:
+        """The four xy corners, counter-clockwise, as Python floats (the exact IoU clips these)."""
+        cx, cy, _ = self.center
+        hx, hy = self.size[0] / 2, self.size[1] / 2
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        local = ((-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy))
+        return [(cx + c * u - s * v, cy + s * u + c * v) for u, v in local]
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        """Boolean mask of the rows of ``points`` [N, 3] inside the box (used by tests and checks)."""
+        d = points - np.asarray(self.center)
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        u = c * d[:, 0] + s * d[:, 1]
+        v = -s * d[:, 0] + c * d[:, 1]
+        return (np.abs(u) <= self.size[0] / 2) & (np.abs(v) <= self.size[1] / 2) & (np.abs(d[:, 2]) <= self.size[2] / 2)
 
 
 def footprint_gap(a: Box, b: Box) -> float:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from graphwrit3r.model.io import ScanFormatError
-from graphwrit3r.model.preprocess.voxelize import (
+from graphwrit3r.model.io.voxelize import (
     GridSpec,
     cell_keys,
     keys_to_cells,

@@ -76,9 +76,13 @@ class Voxels:
         return self.grid.cell_centers(self.coords)
 
 
-def cell_keys(cells: np.ndarray, max_coord: int = DEFAULT_MAX_COORD) -> np.ndarray:
-    """A unique int64 per cell that sorts like lexicographic (x, y, z)."""
-    c = cells.astype(np.int64)
+def cell_keys(cells, max_coord: int = DEFAULT_MAX_COORD):
+    """A unique int64 per cell that sorts like lexicographic (x, y, z), for coordinates in [0, max_coord).
+
+    ``cells`` [N, 3] is a numpy array or a torch tensor (the fused tokens' cells); the keys come back
+    as the same kind, so the readers never import torch.
+    """
+    c = cells.astype(np.int64) if isinstance(cells, np.ndarray) else cells.long()
     return (c[:, 0] * max_coord + c[:, 1]) * max_coord + c[:, 2]
 
 
