@@ -12,7 +12,6 @@ from typing import Any
 CONNECTION_FAILED = "connection_failed"
 TIMEOUT = "timeout"
 BAD_RESPONSE = "bad_response"
-STREAM_ENDED = "stream_ended"
 INVALID_INPUT = "invalid_input"
 
 

@@ -213,7 +213,7 @@ class GraphWriter:
         """``options`` restricted to the model's trained words unless they name their own or ask for open text.
 
         Why: every trained word is one token, and free text lets a small model wander from a word
-        into bin numbers and JSON pieces (the stage-8 model did so in 7 % of its predicates from
+        into bin numbers and JSON pieces (one bundled model did so in 7 % of its predicates from
         point clouds and 20 % with both scans, e.g. "10}]}").
         """
         if options.open_vocabulary:
@@ -405,7 +405,7 @@ def _joined(objects: DecodeResult, relationships: DecodeResult) -> DecodeResult:
     Tokens add up; the text is two JSON lines: the objects document, then ``{"relationships":[...]}``
     whose ids are positions in the kept-object list the second prompt held.
     """
-    second_line = '{"relationships":[' + relationships.text.removeprefix("]," + RELATIONSHIPS_OPEN)
+    second_line = "{" + RELATIONSHIPS_OPEN + relationships.text.removeprefix("]," + RELATIONSHIPS_OPEN)
     return DecodeResult(
         objects=objects.objects,
         object_confidence=objects.object_confidence,

@@ -34,7 +34,6 @@ import math
 import re
 import struct
 from dataclasses import dataclass
-from enum import StrEnum
 
 import numpy as np
 
@@ -51,19 +50,6 @@ FRAME_NOTE = "y-up metres; converted from z-up by (x, y, z) -> (x, z, -y); yaw a
 # XML 1.0 forbids most control characters even when escaped; labels are free text, so we swap
 # them for U+FFFD rather than write a file no parser will open.
 _XML_INVALID = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ufffe\uffff\ud800-\udfff]")
-
-
-class ExportFormat(StrEnum):
-    """Formats this module writes (the server's ``?format=`` values for them)."""
-
-    GRAPHML = "graphml"
-    GLB = "glb"
-
-
-MEDIA_TYPES: dict[ExportFormat, str] = {
-    ExportFormat.GRAPHML: GRAPHML_MEDIA_TYPE,
-    ExportFormat.GLB: GLB_MEDIA_TYPE,
-}
 
 
 # --------------------------------------------------------------------------- frames
@@ -385,10 +371,3 @@ def _empty_glb(extras: dict[str, object]) -> bytes:
     total = 12 + 8 + len(chunk)
     return struct.pack("<4sII", b"glTF", 2, total) + struct.pack("<I4s", len(chunk), b"JSON") + chunk
 
-
-def export_bytes(graph: SceneGraph, fmt: ExportFormat | str) -> tuple[bytes, str]:
-    """``(body, media type)`` of ``graph`` in ``fmt``; a helper for the server's ``?format=``."""
-    fmt = ExportFormat(fmt)
-    if fmt is ExportFormat.GRAPHML:
-        return to_graphml(graph).encode("utf-8"), GRAPHML_MEDIA_TYPE
-    return to_glb(graph), GLB_MEDIA_TYPE

@@ -13,6 +13,7 @@ from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from graphwrit3r.model.io.errors import ScanErrorCode
 from graphwrit3r.model.io.types import ScanFormatError
 from graphwrit3r.schemas.api import ErrorBody, ErrorInfo
 
@@ -20,8 +21,9 @@ from .responses import FastJSONResponse
 
 log = logging.getLogger("graphwrit3r.server")
 
-# Reader codes with their own HTTP status; every other ScanFormatError code is 422.
-SCAN_ERROR_STATUS: dict[str, int] = {"unknown_format": 415, "file_too_large": 413}
+# Reader codes with their own HTTP status; every other ScanFormatError code is 422 (the one such map:
+# the readers know error codes, only the server knows HTTP).
+SCAN_ERROR_STATUS: dict[str, int] = {ScanErrorCode.UNKNOWN_FORMAT.value: 415, ScanErrorCode.FILE_TOO_LARGE.value: 413}
 
 STATUS_CODES: dict[int, str] = {
     400: "bad_request",

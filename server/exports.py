@@ -12,6 +12,7 @@ from typing import Any
 
 import orjson
 
+from graphwrit3r.schemas.export import GLB_MEDIA_TYPE, GRAPHML_MEDIA_TYPE
 from graphwrit3r.schemas.graph import SceneGraph
 
 from .errors import ApiError
@@ -45,8 +46,8 @@ EXPORTERS: dict[ExportFormat, Exporter] = {
     ExportFormat.THREE_DSSG: Exporter("graphwrit3r.schemas.convert", "to_3dssg", "application/zip", ".3dssg.zip"),
     ExportFormat.SPARK_DSG: Exporter("graphwrit3r.schemas.export_spark", "to_spark_dsg_json", "application/json",
                                      ".sparkdsg.json"),
-    ExportFormat.GRAPHML: Exporter("graphwrit3r.schemas.export", "to_graphml", "application/graphml+xml", ".graphml"),
-    ExportFormat.GLB: Exporter("graphwrit3r.schemas.export", "to_glb", "model/gltf-binary", ".glb"),
+    ExportFormat.GRAPHML: Exporter("graphwrit3r.schemas.export", "to_graphml", GRAPHML_MEDIA_TYPE, ".graphml"),
+    ExportFormat.GLB: Exporter("graphwrit3r.schemas.export", "to_glb", GLB_MEDIA_TYPE, ".glb"),
 }
 
 EXPORT_MEDIA_TYPES = sorted({e.media_type for e in EXPORTERS.values()} - {"application/json"})

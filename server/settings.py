@@ -50,8 +50,8 @@ class ServerSettings(BaseSettings):
     concurrency: int = Field(default=1, ge=1, le=64, description="Jobs decoded at the same time.")
     max_batch: int = Field(
         default=4, ge=1, le=64,
-        description="Queued jobs batched through one decode (on 2 CPU cores 4 scenes of the bundled model decode"
-        " as one batch at 1.47-1.66x the rate of their scenes in turn, bench/bench_decode.py).",
+        description="Queued jobs batched through one decode: more scenes per second than one by one, since"
+        " a batch shares each forward (bench/bench_decode.py measures the ratio).",
     )
     wait_timeout_s: float = Field(default=60.0, gt=0, description="?wait=true gives up (504) after this.")
     inference_timeout_s: float = Field(default=600.0, gt=0, description="A job is failed after this.")

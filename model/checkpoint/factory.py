@@ -6,10 +6,12 @@ Training starts here; tests use the ``tiny`` size, which builds in about a secon
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
 import torch
 
 from graphwrit3r.model.checkpoint.config import GraphWriterConfig, LLMConfig
+from graphwrit3r.model.checkpoint.store import save_checkpoint
 from graphwrit3r.model.encoders import encoder_config
 from graphwrit3r.model.encoders.config import SPLAT_IN_CHANNELS
 from graphwrit3r.model.language.tokenizer import POINT_END, POINT_START, bin_token_ids, build_tokenizer
@@ -90,3 +92,12 @@ def new_model(size: str = "default", seed: int = 0, tokenizer=None, **config_ove
     model = GraphWriterModel(config)
     _init_bin_embeddings(model, tokenizer)
     return model, tokenizer
+
+
+def make_random_checkpoint(directory: str | Path, seed: int = 0) -> Path:
+    """Write a tiny random-weight checkpoint (about 1 s, a few MB) and return its directory.
+
+    For tests of code that needs a real model (server, clients, evaluation): it decodes noise.
+    """
+    model, tokenizer = new_model("tiny", seed=seed, name="graphwrit3r-tiny-random", max_input_voxels=4000)
+    return save_checkpoint(model, tokenizer, directory)

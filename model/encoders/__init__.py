@@ -3,9 +3,9 @@
 ``build_point_encoder(preset)`` / ``build_splat_encoder(preset)`` → :class:`SonataEncoder`;
 ``enc(grid_coord [N,3] long, feat [N,C], batch [N] long)`` → :class:`EncoderOutput` with tokens at
 the cells ``grid // 16`` sorted by (batch, x, y, z). The ``"spatiallm-1.1"`` preset loads SpatialLM
-checkpoints by name (``spatiallm_encoder_state``) and reproduces the parity fixture in
-/work/shared/parity to ~3e-6. Deliberate differences from the reference, all no-ops for
-SpatialLM's single-scene, min-0 inputs except the first:
+checkpoints by name (``spatiallm_encoder_state``) and reproduces SpatialLM's own outputs to ~3e-6
+(``tests/model/encoders/test_parity.py``). Deliberate differences from the reference, all no-ops
+for SpatialLM's single-scene, min-0 inputs except the first:
 
 * serialization orders are deterministic (no ``randperm``); ``order_perms`` replays recorded ones;
 * pooling does not subtract the batch minimum, so stage cells are exactly ``grid // 2^s``;

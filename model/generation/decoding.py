@@ -30,13 +30,13 @@ from graphwrit3r.model.language.codec import (
     parse_relationship,
 )
 from graphwrit3r.model.language.grammar import BinVocabulary, objects_grammar, relationships_grammar
-from graphwrit3r.schemas.decoder_language import BinnedObject, BinnedRelationship
+from graphwrit3r.schemas.decoder_language import LANGUAGE, BinnedObject, BinnedRelationship
 from graphwrit3r.schemas.options import GenerateOptions
 
-CLOSE_RESERVE_TOKENS = 100
+CLOSE_RESERVE_TOKENS = 100  # worst-case tokens to finish an element and close the JSON
 _OBJECT = re.compile(OBJECT_PATTERN.pattern.encode())
 _RELATIONSHIP = re.compile(RELATIONSHIP_PATTERN.pattern.encode())
-_RELATIONSHIPS_OPEN = RELATIONSHIPS_OPEN.encode()  # worst-case tokens to finish an element and close the JSON
+_RELATIONSHIPS_OPEN = RELATIONSHIPS_OPEN.encode()
 
 
 class GenerationCancelled(RuntimeError):
@@ -136,7 +136,7 @@ class _SceneState:
             self.phase = 2
             self.result.objects = list(request.given_objects)
             self.result.object_confidence = [1.0] * len(request.given_objects)
-            self.data += b'],"relationships":['  # relationships are parsed from here on
+            self.data += LANGUAGE.relationships_open.encode()  # relationships are parsed from here on
             self.parse_pos = len(self.data)
             self.matcher = self._relationship_matcher()
         else:

@@ -1,7 +1,7 @@
 """Merging repeated detections: a decoder that writes the same object twice gets one object.
 
 Why: a small decoder falls back on its prior where it cannot read the scan, and then writes
-one desk or chair several times in nearly the same place (the stage-3 bundled model wrote "desk" 53
+one desk or chair several times in nearly the same place (an early bundled model wrote "desk" 53
 times for 9 real desks on the test split). A repeat has the label of an earlier object and
 overlaps it; real scenes almost never hold two same-label objects that overlap much (on the
 synthetic test split the largest such IoU is 0.03). Merging is greedy in decode order, so the
@@ -9,7 +9,7 @@ streamed events and the final graph agree, and a merged object's relationships m
 object it was merged into instead of being lost.
 
 A decoder can also fall into a loop: the same label and nearly the same box again and again
-until the token budget runs out (the stage-15 model wrote 35 books into one real room, 14 of
+until the token budget runs out (a bundled model once wrote 35 books into one real room, 14 of
 them "book standing in armchair"). Merging removes the repeats from the graph but not the time
 spent writing them; ``consecutive_repeats`` lets the writer end the objects section once a run
 of repeats shows the decoder has stopped adding anything (``GenerateOptions.max_repeats``).

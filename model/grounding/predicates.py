@@ -124,10 +124,6 @@ def wall_predicate(a: Box, wall: Box, floor_top: float) -> str | None:
     return None
 
 
-def is_close_by(a: Box, b: Box, distance: float = CLOSE_BY_DISTANCE) -> bool:
-    return footprint_gap(a, b) <= distance
-
-
 def is_bigger(a: Box, b: Box, ratio: float = BIGGER_RATIO) -> bool:
     return a.volume >= ratio * b.volume
 

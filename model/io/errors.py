@@ -60,21 +60,6 @@ ERROR_MEANINGS: dict[ScanErrorCode, str] = {
 }
 
 
-HTTP_STATUS: dict[ScanErrorCode, int] = {
-    ScanErrorCode.UNKNOWN_FORMAT: 415,
-    ScanErrorCode.FILE_TOO_LARGE: 413,
-}
-DEFAULT_HTTP_STATUS = 422
-
-
-def http_status(code: str) -> int:
-    """HTTP status for an error code: 415 unknown format, 413 too large, otherwise 422."""
-    try:
-        return HTTP_STATUS.get(ScanErrorCode(code), DEFAULT_HTTP_STATUS)
-    except ValueError:
-        return DEFAULT_HTTP_STATUS
-
-
 def scan_error(code: ScanErrorCode, message: str, **details: object) -> ScanFormatError:
     """Build (not raise) a typed error; ``details`` must be JSON-serialisable."""
     return ScanFormatError(str(code), message, dict(details))

@@ -1,7 +1,9 @@
 """Between scene graphs in metres and the decoder's compact binned JSON.
 
 Positions are binned relative to the bin origin (the scan's minimum corner less a margin), so
-the inverse adds the origin back and the output lands in the input frame.
+the inverse adds the origin back and the output lands in the input frame. The writer, the
+regexes and the parser are derived from the language table (``schemas/decoder_language.py``);
+each takes a ``language`` so a changed table is tested end to end.
 """
 
 from __future__ import annotations
@@ -22,14 +24,30 @@ from graphwrit3r.schemas import (
     SceneObject,
     wrap_yaw,
 )
+from graphwrit3r.schemas.decoder_language import LANGUAGE, Language, Slot, SlotKind
 from graphwrit3r.schemas.options import GivenObject
 
 _STRING = r'((?:[^"\\]|\\.)*)'
-OBJECT_PATTERN = re.compile(
-    r'\{"id":(\d+),"label":"' + _STRING + r'","center":\[(\d+),(\d+),(\d+)\],"size":\[(\d+),(\d+),(\d+)\],"yaw":(\d+)\}'
-)
-RELATIONSHIP_PATTERN = re.compile(r'\{"subject":(\d+),"predicate":"' + _STRING + r'","object":(\d+)\}')
-RELATIONSHIPS_OPEN = '"relationships":['
+_SLOT_PATTERNS = {SlotKind.ID: r"(\d+)", SlotKind.BIN: r"(\d+)", SlotKind.TEXT: _STRING, SlotKind.BINS: r"(\d+),(\d+),(\d+)"}
+
+
+def element_pattern(slots: tuple[Slot, ...], pieces: tuple[str, ...]) -> re.Pattern[str]:
+    """The regex of one closed element: its fixed pieces escaped, one group per id, bin or string."""
+    body = "".join(re.escape(piece) + _SLOT_PATTERNS[slot.kind] for slot, piece in zip(slots, pieces, strict=False))
+    return re.compile(body + re.escape(pieces[-1]))
+
+
+def object_pattern(language: Language = LANGUAGE) -> re.Pattern[str]:
+    return element_pattern(language.object_slots, language.object_pieces)
+
+
+def relationship_pattern(language: Language = LANGUAGE) -> re.Pattern[str]:
+    return element_pattern(language.relationship_slots, language.relationship_pieces)
+
+
+OBJECT_PATTERN = object_pattern()
+RELATIONSHIP_PATTERN = relationship_pattern()
+RELATIONSHIPS_OPEN = LANGUAGE.relationships_open.removeprefix("],")  # where the relationships begin
 
 
 def canonical_yaw(yaw: float) -> float:
@@ -67,25 +85,37 @@ def _dumps(value: object) -> str:
     return orjson.dumps(value).decode()
 
 
-def object_text(obj: BinnedObject) -> str:
-    return (
-        f'{{"id":{obj.id},"label":{_dumps(obj.label)},"center":[{",".join(map(str, obj.center))}],'
-        f'"size":[{",".join(map(str, obj.size))}],"yaw":{obj.yaw}}}'
-    )
+def _slot_text(kind: SlotKind, value: object) -> str:
+    if kind == SlotKind.TEXT:
+        return _dumps(value)[1:-1]  # the quotes belong to the fixed pieces around the slot
+    if kind == SlotKind.BINS:
+        return ",".join(map(str, value))
+    return str(value)
 
 
-def relationship_text(rel: BinnedRelationship) -> str:
-    return f'{{"subject":{rel.subject},"predicate":{_dumps(rel.predicate)},"object":{rel.object}}}'
+def element_text(element: BinnedObject | BinnedRelationship, slots: tuple[Slot, ...], pieces: tuple[str, ...]) -> str:
+    values = "".join(piece + _slot_text(slot.kind, getattr(element, slot.attribute))
+                     for slot, piece in zip(slots, pieces, strict=False))
+    return values + pieces[-1]
 
 
-def objects_prefix_text(objects: Sequence[BinnedObject]) -> str:
+def object_text(obj: BinnedObject, language: Language = LANGUAGE) -> str:
+    return element_text(obj, language.object_slots, language.object_pieces)
+
+
+def relationship_text(rel: BinnedRelationship, language: Language = LANGUAGE) -> str:
+    return element_text(rel, language.relationship_slots, language.relationship_pieces)
+
+
+def objects_prefix_text(objects: Sequence[BinnedObject], language: Language = LANGUAGE) -> str:
     """Everything up to and including the opening of the relationships array."""
-    return '{"objects":[' + ",".join(object_text(o) for o in objects) + '],"relationships":['
+    return language.graph_open + ",".join(object_text(o, language) for o in objects) + language.relationships_open
 
 
-def binned_to_text(graph: BinnedSceneGraph) -> str:
+def binned_to_text(graph: BinnedSceneGraph, language: Language = LANGUAGE) -> str:
     """Compact JSON with the schema's key order, no whitespace."""
-    return objects_prefix_text(graph.objects) + ",".join(relationship_text(r) for r in graph.relationships) + "]}"
+    relationships = ",".join(relationship_text(r, language) for r in graph.relationships)
+    return objects_prefix_text(graph.objects, language) + relationships + language.graph_close
 
 
 def _unescape(raw: str) -> str:
@@ -97,20 +127,26 @@ def _groups(match: re.Match) -> list[str]:
     return [g.decode("utf-8", errors="replace") if isinstance(g, bytes) else g for g in match.groups()]
 
 
-def parse_object(match: re.Match) -> BinnedObject:
-    g = _groups(match)
-    return BinnedObject(
-        id=int(g[0]),
-        label=_unescape(g[1]),
-        center=(int(g[2]), int(g[3]), int(g[4])),
-        size=(int(g[5]), int(g[6]), int(g[7])),
-        yaw=int(g[8]),
-    )
+def _slot_values(match: re.Match, slots: tuple[Slot, ...]) -> dict[str, object]:
+    """The pydantic fields of one matched element, its groups read slot by slot."""
+    groups = iter(_groups(match))
+    values: dict[str, object] = {}
+    for slot in slots:
+        if slot.kind == SlotKind.TEXT:
+            values[slot.attribute] = _unescape(next(groups))
+        elif slot.kind == SlotKind.BINS:
+            values[slot.attribute] = (int(next(groups)), int(next(groups)), int(next(groups)))
+        else:
+            values[slot.attribute] = int(next(groups))
+    return values
 
 
-def parse_relationship(match: re.Match) -> BinnedRelationship:
-    g = _groups(match)
-    return BinnedRelationship(subject=int(g[0]), predicate=_unescape(g[1]), object=int(g[2]))
+def parse_object(match: re.Match, language: Language = LANGUAGE) -> BinnedObject:
+    return BinnedObject(**_slot_values(match, language.object_slots))
+
+
+def parse_relationship(match: re.Match, language: Language = LANGUAGE) -> BinnedRelationship:
+    return BinnedRelationship(**_slot_values(match, language.relationship_slots))
 
 
 def binned_object_to_scene(obj: BinnedObject, origin: Sequence[float], ranges: BinRanges, confidence: float | None) -> SceneObject:

@@ -11,6 +11,8 @@ as ``max_relationships`` overflows llguidance's stack (a segfault past ~1,800). 
 nesting depth is O(log n) for every count, the relationships grammar has O(log n) rules, and
 the per-subject "any object but me" sets are token ranges (or O(log n) interval rules when ids
 are spelled as digits), so no limit the options allow makes a grammar deep or quadratic.
+
+Every literal of the output language comes from its table (``schemas/decoder_language.py``).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import json
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from graphwrit3r.schemas.decoder_language import LANGUAGE, Language, Slot, SlotKind
 from graphwrit3r.schemas.graph import LABEL_MAX_CHARS, PREDICATE_MAX_CHARS
 
 FREE_TEXT = r'/[^"\\\x00-\x1f\x7f]{1,%d}/'
@@ -103,24 +106,36 @@ def _object_run(rules: _Rules, lo: int, hi: int) -> str:
     return rules.define(f"run{lo}_{hi}", f'{_object_run(rules, lo, mid)} "," {_object_run(rules, mid, hi)}')
 
 
-def objects_grammar(bins: BinVocabulary, max_objects: int, labels: Sequence[str] | None = None) -> str:
+def _slot_rule(slot: Slot) -> list[str]:
+    """Grammar symbols of one slot's value: a string slot is its own rule (named by its field)."""
+    if slot.kind == SlotKind.BINS:
+        return ["bin", _lit(","), "bin", _lit(","), "bin"]
+    if slot.kind == SlotKind.TEXT:
+        return [slot.attribute]
+    return ["bin"]
+
+
+def _object_body(language: Language) -> str:
+    """Everything of an object after its id, from the language table."""
+    parts = []
+    for slot, piece in zip(language.object_slots[1:], language.object_pieces[1:-1], strict=True):
+        parts += [_lit(piece), *_slot_rule(slot)]
+    return " ".join([*parts, _lit(language.object_pieces[-1])])
+
+
+def objects_grammar(
+    bins: BinVocabulary, max_objects: int, labels: Sequence[str] | None = None, language: Language = LANGUAGE
+) -> str:
     """Phase one: the objects array, at most ``max_objects`` entries with ids 0..n-1 in order."""
     rules = _Rules()
-    opening = _lit('{"objects":[') + (" objs? " if max_objects > 0 else " ") + _lit('],"relationships":[')
+    opening = _lit(language.graph_open) + (" objs? " if max_objects > 0 else " ") + _lit(language.relationships_open)
     rules.define("start", opening)
-    rules.define("label", _choice(labels, LABEL_MAX_CHARS))
+    label_slot = next(slot for slot in language.object_slots if slot.kind == SlotKind.TEXT)
+    rules.define(label_slot.attribute, _choice(labels, LABEL_MAX_CHARS))
     rules.define("bin", bins.rule())
-    rules.define(
-        "body",
-        " ".join(
-            [
-                _lit(',"label":"'), "label", _lit('","center":['), "bin", _lit(","), "bin", _lit(","), "bin",
-                _lit('],"size":['), "bin", _lit(","), "bin", _lit(","), "bin", _lit('],"yaw":'), "bin", _lit("}"),
-            ]
-        ),
-    )
+    rules.define("body", _object_body(language))
     for k in range(max_objects):
-        rules.define(f"obj{k}", _lit('{"id":') + f" id{k} body")
+        rules.define(f"obj{k}", _lit(language.object_pieces[0]) + f" id{k} body")
         rules.define(f"id{k}", bins.id_rule([k]))
     if max_objects > 0:
         rules.define("objs", _object_prefixes(rules, 0, max_objects))
@@ -190,17 +205,20 @@ def _not_self(rules: _Rules, bins: BinVocabulary, ids: Sequence[int], index: int
 
 
 def relationships_grammar(
-    bins: BinVocabulary, object_ids: Sequence[int], max_relationships: int, predicates: Sequence[str] | None = None
+    bins: BinVocabulary, object_ids: Sequence[int], max_relationships: int, predicates: Sequence[str] | None = None,
+    language: Language = LANGUAGE,
 ) -> str:
     """Phase two: relationships among ``object_ids`` (no self-loops), then ``]}``."""
     ids = sorted(set(object_ids))
     can_relate = len(ids) >= 2 and max_relationships > 0
     rules = _Rules()
     if not can_relate:
-        rules.define("start", _lit("]}"))
+        rules.define("start", _lit(language.graph_close))
         return rules.text()
-    rules.define("start", "rels? " + _lit("]}"))
-    rules.define("predicate", _choice(predicates, PREDICATE_MAX_CHARS))
+    rules.define("start", "rels? " + _lit(language.graph_close))
+    predicate = language.relationship_slots[1].attribute
+    opening, before_predicate, before_object, closing = language.relationship_pieces
+    rules.define(predicate, _choice(predicates, PREDICATE_MAX_CHARS))
     if not bins.spells_as_tokens(ids):
         _id_intervals(rules, bins, ids, 0, len(ids))
     subject_rules = []
@@ -208,9 +226,10 @@ def relationships_grammar(
         not_self = rules.define(f"notself{s}", _not_self(rules, bins, ids, index))
         rules.define(
             f"edge{s}",
-            f"{bins.id_rule([s])} " + _lit(',"predicate":"') + " predicate " + _lit('","object":') + f" {not_self} " + _lit("}"),
+            f"{bins.id_rule([s])} " + _lit(before_predicate) + f" {predicate} " + _lit(before_object) + f" {not_self} "
+            + _lit(closing),
         )
         subject_rules.append(f"edge{s}")
-    rules.define("rel", _lit('{"subject":') + " (" + " | ".join(subject_rules) + ")")
+    rules.define("rel", _lit(opening) + " (" + " | ".join(subject_rules) + ")")
     rules.define("rels", _up_to(rules, max_relationships))
     return rules.text()

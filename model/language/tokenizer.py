@@ -15,38 +15,20 @@ from tokenizers import AddedToken, Tokenizer, decoders, models, pre_tokenizers
 from tokenizers.trainers import BpeTrainer
 from transformers import PreTrainedTokenizerFast
 
-from graphwrit3r.schemas.decoder_language import NUM_BINS
+from graphwrit3r.schemas.decoder_language import LANGUAGE, NUM_BINS, Language
 
 EOS_TOKEN = "<|endoftext|>"
 POINT_START = "<|point_start|>"
 POINT_END = "<|point_end|>"
 SPECIAL_TOKENS = (EOS_TOKEN, POINT_START, POINT_END, "<|im_start|>", "<|im_end|>")
 
-# Fixed pieces of the compact output language (see schemas/decoder_language.py), longest first.
-JSON_PIECES = (
-    '{"objects":[',
-    '{"objects":[]',
-    '{"id":',
-    '},{"id":',
-    ',"label":"',
-    '","center":[',
-    '],"size":[',
-    '],"yaw":',
-    '}],"relationships":[',
-    '],"relationships":[',
-    '{"subject":',
-    '},{"subject":',
-    ',"predicate":"',
-    '","object":',
-    "}]}",
-    "]}",
-    "}",
-    "]",
-    ",",
-)
+# Fixed pieces of the compact output language, from its table (schemas/decoder_language.py).
+JSON_PIECES = LANGUAGE.token_pieces()
 
 
-def build_tokenizer(words: Iterable[str], corpus: Iterable[str] = (), bpe_vocab_size: int = 600) -> PreTrainedTokenizerFast:
+def build_tokenizer(
+    words: Iterable[str], corpus: Iterable[str] = (), bpe_vocab_size: int = 600, language: Language = LANGUAGE
+) -> PreTrainedTokenizerFast:
     """Build the tokenizer from scratch: byte-level BPE trained on ``corpus``, plus atomic pieces.
 
     ``words`` (labels and predicates) become single tokens; bins 0..NUM_BINS-1 and the JSON
@@ -62,7 +44,7 @@ def build_tokenizer(words: Iterable[str], corpus: Iterable[str] = (), bpe_vocab_
         show_progress=False,
     )
     tokenizer.train_from_iterator(list(corpus) or ["scene"], trainer)
-    pieces = list(JSON_PIECES) + [str(i) for i in range(NUM_BINS)] + sorted(set(words))
+    pieces = list(language.token_pieces()) + [str(i) for i in range(NUM_BINS)] + sorted(set(words))
     tokenizer.add_tokens([AddedToken(p, normalized=False) for p in pieces])
     return PreTrainedTokenizerFast(
         tokenizer_object=tokenizer,

@@ -1,8 +1,8 @@
 """Wall alignment: turn a scan about z so that its walls run along x and y, and turn the boxes back.
 
 The model reads axis-aligned rooms far better than turned ones. On the held-out synthetic rooms,
-stage 6 scored F1@0.25 0.58 on the axis-aligned rooms against 0.30 on the turned ones, whose walls
-came out a few degrees off. Most rooms are Manhattan, so their wall direction can be measured from
+one bundled model scored F1@0.25 0.58 on the axis-aligned rooms against 0.30 on the turned ones,
+whose walls came out a few degrees off. Most rooms are Manhattan, so their wall direction can be measured from
 the scan itself. The writer measures it, turns the scan by it before encoding and turns the decoded
 boxes back, so graphs stay in the input frame.
 

@@ -56,7 +56,6 @@ from graphwrit3r.model.grounding.predicates import (
     WALL_CONTACT,
     covered_by,
     is_bigger,
-    is_close_by,
     is_higher,
     is_in_front,
     is_upright,
@@ -73,7 +72,7 @@ from .world import WorldObject
 
 __all__ = [
     "EMBED_MIN", "FLOOR_TOL", "LYING_RATIO", "REST_TOL", "WALL_CONTACT", "Edge", "covered_by", "is_bigger",
-    "is_close_by", "is_in_front", "is_upright", "rests_on", "scene_relationships", "support_predicate",
+    "is_in_front", "is_upright", "rests_on", "scene_relationships", "support_predicate",
     "wall_predicate",
 ]
 

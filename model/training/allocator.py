@@ -3,7 +3,7 @@
 Why: every training step allocates tensors of new shapes (rooms differ in voxel and token
 counts). With glibc's defaults, large blocks are mapped for each step and handed back to the
 kernel when freed, so the next step faults the same pages in and the kernel zeroes them again.
-In the stage-3 training process the kernel took 27 % of all CPU time; after a restart with
+In one CPU training process the kernel took 27 % of all CPU time; after a restart with
 these settings, 3-4 %. ``bench/bench_train_step.py`` (40 steps of the default config, each
 order tried) measured 1.68-1.88 s per step against 1.87-2.27 s with the defaults (0.83-0.91x).
 Training processes are long-lived and reach their peak in the first steps, so the memory kept

@@ -15,14 +15,10 @@ from hypothesis import strategies as st
 
 from graphwrit3r.schemas import Relationship, SceneGraph, SceneObject
 from graphwrit3r.schemas.export import (
-    GLB_MEDIA_TYPE,
-    GRAPHML_MEDIA_TYPE,
     GRAPHML_NS,
     OUTLINE_SUFFIX,
     RELATIONSHIPS_NODE,
     ZUP_TO_YUP,
-    ExportFormat,
-    export_bytes,
     extents_yup,
     glb_node_name,
     object_node_matrix_yup,
@@ -284,13 +280,3 @@ def test_graphml_any_label_stays_well_formed(label: str) -> None:
     assert texts[0] == xml_safe(label) and texts[1] == "wall"
     body = root.find(f"{{{GRAPHML_NS}}}graph")
     assert body is not None and body.get("id") == xml_safe(graph.id)  # the awkward graph id survives as an attribute
-
-
-def test_export_bytes_dispatch() -> None:
-    graph = _sample_graph()
-    body, media = export_bytes(graph, "graphml")
-    assert media == GRAPHML_MEDIA_TYPE and body.startswith(b"<?xml")
-    body, media = export_bytes(graph, ExportFormat.GLB)
-    assert media == GLB_MEDIA_TYPE and body[:4] == b"glTF"
-    with pytest.raises(ValueError):
-        export_bytes(graph, "obj")

@@ -14,7 +14,6 @@ from graphwrit3r.model.io import (
     ReadLimits,
     ScanErrorCode,
     ScanFormatError,
-    http_status,
     read_gaussians,
     read_point_cloud,
     read_scan,
@@ -181,11 +180,6 @@ def test_supersplat_inconsistent_chunks(tmp_path):
     assert _code(path) == "supersplat_invalid"
 
 
-def test_http_status_mapping():
-    assert http_status("unknown_format") == 415
-    assert http_status("file_too_large") == 413
-    assert http_status("ply_truncated") == 422
-    assert http_status("not_a_code") == 422
 
 
 def test_every_code_has_a_meaning():

@@ -1,0 +1,94 @@
+"""The output language is spelled once: a changed table changes the grammar, regexes, writer, parser and tokenizer."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import pytest
+
+from graphwrit3r.model.checkpoint.store import default_model_dir
+from graphwrit3r.model.language import codec
+from graphwrit3r.model.language.grammar import objects_grammar, relationships_grammar
+from graphwrit3r.model.language.tokenizer import JSON_PIECES, build_tokenizer
+from graphwrit3r.schemas.decoder_language import (
+    LANGUAGE,
+    BinnedObject,
+    BinnedRelationship,
+    BinnedSceneGraph,
+    Language,
+    Slot,
+    SlotKind,
+)
+
+GRAPH = BinnedSceneGraph(
+    objects=[BinnedObject(id=0, label='a "b" \\ c', center=(1, 2, 3), size=(4, 5, 6), yaw=7),
+             BinnedObject(id=1, label="desk", center=(10, 20, 30), size=(40, 50, 60), yaw=1279)],
+    relationships=[BinnedRelationship(subject=1, predicate="next to", object=0)],
+)
+
+# Two keys renamed and two object slots swapped: every derived spelling must follow.
+CHANGED = replace(
+    LANGUAGE,
+    relationships_key="edges",
+    object_slots=(Slot("id", "id", SlotKind.ID), Slot("label", "name", SlotKind.TEXT),
+                  Slot("size", "size", SlotKind.BINS), Slot("center", "center", SlotKind.BINS),
+                  Slot("yaw", "yaw", SlotKind.BIN)),
+)
+
+
+@pytest.fixture(scope="module")
+def gtok(tiny_writer):
+    return tiny_writer.grammar_tokenizer
+
+
+def _accepts(gtok, grammar: str, text: str) -> bool:
+    matcher = gtok.matcher(grammar)
+    return bool(matcher.consume_tokens(gtok.hf.encode(text, add_special_tokens=False))) and matcher.is_accepting()
+
+
+def _split(text: str, language: Language) -> tuple[str, str]:
+    """The objects phase (through the relationships opening) and the relationships phase."""
+    cut = text.index(language.relationships_open) + len(language.relationships_open)
+    return text[:cut], text[cut:]
+
+
+def test_the_bundled_tokenizer_holds_the_tables_pieces_in_order():
+    added = json.loads((default_model_dir() / "tokenizer.json").read_text())["added_tokens"]
+    contents = [t["content"] for t in added if not t["special"]]
+    assert tuple(contents[: len(JSON_PIECES)]) == LANGUAGE.token_pieces() == JSON_PIECES
+
+
+@pytest.mark.parametrize("language", [LANGUAGE, CHANGED], ids=["default", "changed"])
+def test_writer_grammar_regex_and_parser_agree_on_one_table(gtok, language):
+    text = codec.binned_to_text(GRAPH, language)
+    assert json.loads(text)[language.objects_key][0][language.object_slots[1].key] == GRAPH.objects[0].label
+    objects_part, relationships_part = _split(text, language)
+    assert _accepts(gtok, objects_grammar(gtok.bins, 2, language=language), objects_part)
+    assert _accepts(gtok, relationships_grammar(gtok.bins, [0, 1], 1, language=language), relationships_part)
+    objects = [codec.parse_object(m, language) for m in codec.object_pattern(language).finditer(text)]
+    relationships = [codec.parse_relationship(m, language) for m in codec.relationship_pattern(language).finditer(text)]
+    assert objects == GRAPH.objects and relationships == GRAPH.relationships
+
+
+def test_a_changed_table_changes_every_spelling(gtok):
+    old_text, new_text = codec.binned_to_text(GRAPH), codec.binned_to_text(GRAPH, CHANGED)
+    assert '"name":"desk"' in new_text and '"label"' not in new_text and '"edges":[' in new_text
+    assert new_text.index('"size"') < new_text.index('"center"')
+    # the default spelling is rejected by the changed grammar and regexes, and the other way round
+    assert not _accepts(gtok, objects_grammar(gtok.bins, 2, language=CHANGED), _split(old_text, LANGUAGE)[0])
+    assert not _accepts(gtok, objects_grammar(gtok.bins, 2), _split(new_text, CHANGED)[0])
+    assert codec.object_pattern(CHANGED).search(old_text) is None
+    assert codec.object_pattern().search(new_text) is None
+    pieces = CHANGED.token_pieces()
+    assert ',"name":"' in pieces and '}],"edges":[' in pieces and ',"label":"' not in pieces
+    tokenizer = build_tokenizer(["desk"], language=CHANGED)
+    for piece in pieces:
+        assert len(tokenizer.encode(piece, add_special_tokens=False)) == 1, piece
+
+
+def test_the_table_must_name_the_binned_models_fields_in_their_shape():
+    with pytest.raises(ValueError):
+        Language(object_slots=(Slot("label", "label", SlotKind.TEXT), Slot("id", "id", SlotKind.ID)))
+    with pytest.raises(ValueError):
+        Language(relationship_slots=(Slot("subject", "subject", SlotKind.ID), Slot("object", "object", SlotKind.ID)))
