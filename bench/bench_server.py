@@ -24,8 +24,8 @@ from pathlib import Path
 import httpx
 import numpy as np
 
+from graphwrit3r.clients.local_server import LocalServer
 from graphwrit3r.model.io import GaussianSplat, PointCloud, write_point_cloud_ply, write_spz
-from graphwrit3r.server.testing import start_server
 
 RESULTS = Path(__file__).resolve().parent / "results" / "bench_server.json"
 OPTIONS = '{"max_objects": 4, "max_relationships": 4, "max_new_tokens": 128, "seed": 0}'
@@ -146,9 +146,9 @@ def main() -> int:
 
             model = make_random_checkpoint(tmp_path / "ckpt")
         scans = make_scans(tmp_path)
-        server = start_server(model, tmp_path / "data", {"GRAPHWRIT3R_CONCURRENCY": str(args.concurrency),
-                                                         "GRAPHWRIT3R_MAX_QUEUE": "32",
-                                                         "GRAPHWRIT3R_LOG_LEVEL": "WARNING"})
+        server = LocalServer(model, data_dir=tmp_path / "data", env={
+            "GRAPHWRIT3R_CONCURRENCY": str(args.concurrency), "GRAPHWRIT3R_MAX_QUEUE": "32",
+            "GRAPHWRIT3R_LOG_LEVEL": "WARNING", "GRAPHWRIT3R_SHUTDOWN_GRACE_S": "5"}).start()
         try:
             pid = server.process.pid
             rss_start = rss_bytes(pid)

@@ -1,19 +1,24 @@
-"""Start a real ``graphwrit3r serve`` process on a free loopback port, for tests and notebooks.
+"""Start a real ``graphwrit3r serve`` on a free loopback port, for tests, benchmarks and notebooks.
 
-The client tests (and the viewer's browser test) talk to this process exactly as a user's code
-would talk to a deployed server, so they exercise the real wire format end to end.
+The one launcher: :class:`LocalServer` runs the server as its own process (the server, client and
+viewer tests talk to it exactly as a user's code would talk to a deployed server, so they exercise
+the real wire format end to end); :class:`ThreadedServer` runs an app already built in this process
+under a real uvicorn in a thread, for tests of special settings that must start fast.
 """
 
 from __future__ import annotations
 
 import atexit
 import os
+import signal
 import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import httpx
 
@@ -44,6 +49,7 @@ class LocalServer:
     """``with LocalServer(model_dir) as server: GraphWriterClient(server.url)...``
 
     ``model_dir=None`` serves a tiny random-weight checkpoint made at start (tests only: it decodes noise).
+    The server keeps its data in ``serve_dir`` (``data_dir/data``); ``env`` adds ``GRAPHWRIT3R_*`` settings.
     """
 
     def __init__(
@@ -55,14 +61,17 @@ class LocalServer:
         extra_args: tuple[str, ...] = (),
         ready_timeout_s: float = 240.0,
         threads: int = 1,
+        env: dict[str, str] | None = None,
     ) -> None:
         self.model_dir = Path(model_dir) if model_dir is not None else None
         self._tmp = None if data_dir else tempfile.TemporaryDirectory(prefix="graphwrit3r-server-")
         self.data_dir = Path(data_dir) if data_dir else Path(self._tmp.name)
+        self.serve_dir = self.data_dir / "data"
         self.port = port or free_port()
         self.extra_args = extra_args
         self.ready_timeout_s = ready_timeout_s
         self.threads = threads
+        self.env = {**os.environ, "OMP_NUM_THREADS": str(threads), "MKL_NUM_THREADS": str(threads), **(env or {})}
         self.log_path = self.data_dir / "server.log"
         self._process: subprocess.Popen[bytes] | None = None
 
@@ -70,20 +79,28 @@ class LocalServer:
     def url(self) -> str:
         return f"http://127.0.0.1:{self.port}"
 
-    def start(self) -> LocalServer:
-        self.data_dir.mkdir(parents=True, exist_ok=True)
+    @property
+    def process(self) -> subprocess.Popen[bytes] | None:
+        return self._process
+
+    def command(self) -> list[str]:
         serve_args = [
-            "--host", "127.0.0.1", "--port", str(self.port), "--data-dir", str(self.data_dir / "data"), *self.extra_args,
+            "--host", "127.0.0.1", "--port", str(self.port), "--data-dir", str(self.serve_dir), *self.extra_args,
         ]
         if self.model_dir is None:
-            command = [sys.executable, "-c", _RANDOM_MODEL_SCRIPT, str(self.data_dir / "random-ckpt"), *serve_args]
-        else:
-            command = [sys.executable, "-m", "graphwrit3r", "serve", "--model", str(self.model_dir), *serve_args]
-        env = {**os.environ, "OMP_NUM_THREADS": str(self.threads), "MKL_NUM_THREADS": str(self.threads)}
-        with open(self.log_path, "wb") as log:
-            self._process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env)
-        self._wait_ready()
+            return [sys.executable, "-c", _RANDOM_MODEL_SCRIPT, str(self.data_dir / "random-ckpt"), *serve_args]
+        return [sys.executable, "-m", "graphwrit3r", "serve", "--model", str(self.model_dir), *serve_args]
+
+    def start(self, wait_ready: bool = True) -> LocalServer:
+        self.data_dir.mkdir(parents=True, exist_ok=True)
+        with open(self.log_path, "ab") as log:
+            self._process = subprocess.Popen(self.command(), stdout=log, stderr=subprocess.STDOUT, env=self.env)
+        if wait_ready:
+            self._wait_ready()
         return self
+
+    def client(self, **kwargs: Any) -> httpx.Client:
+        return httpx.Client(base_url=self.url, timeout=60.0, **kwargs)
 
     def _wait_ready(self) -> None:
         deadline = time.monotonic() + self.ready_timeout_s
@@ -100,24 +117,45 @@ class LocalServer:
         self.stop()
         raise GraphWriterError(SERVER_FAILED, f"server not ready after {self.ready_timeout_s:g} s: {self.log_tail()}")
 
-    def log_tail(self) -> str:
+    def log(self) -> str:
         try:
-            return self.log_path.read_text(errors="replace")[-LOG_TAIL_CHARS:]
+            return self.log_path.read_text(errors="replace")
         except OSError:
             return ""
 
-    def stop(self) -> None:
+    def log_tail(self) -> str:
+        return self.log()[-LOG_TAIL_CHARS:]
+
+    def _halt(self, sig: int, timeout: float) -> int | None:
+        """Send ``sig`` and wait (then kill); the exit code, None when nothing ran."""
         process, self._process = self._process, None
-        if process is not None and process.poll() is None:
-            process.terminate()
+        if process is None:
+            return None
+        if process.poll() is None:
+            process.send_signal(sig)
             try:
-                process.wait(timeout=20)
+                process.wait(timeout=timeout)
             except subprocess.TimeoutExpired:
                 process.kill()
                 process.wait(timeout=10)
+        return process.returncode
+
+    def stop(self, sig: int = signal.SIGTERM, timeout: float = 20.0) -> int | None:
+        """Stop the server (and remove a data directory made for it); its exit code."""
+        code = self._halt(sig, timeout)
         if self._tmp is not None:
             self._tmp.cleanup()
             self._tmp = None
+        return code
+
+    def restart(self, sig: int = signal.SIGTERM) -> int | None:
+        """Stop with ``sig`` (SIGKILL simulates a crash) and start again on the same port and data.
+
+        Returns the old process's exit code; the new one is ready when this returns.
+        """
+        code = self._halt(sig, 20.0)
+        self.start()
+        return code
 
     def __enter__(self) -> LocalServer:
         return self.start()
@@ -178,3 +216,47 @@ def write_demo_scan(path: str | Path, points: int = 4000, seed: int = 0) -> Path
     path = Path(path)
     path.write_bytes(header.encode("ascii") + rows.tobytes())
     return path
+
+
+class ThreadedServer:
+    """A real uvicorn server for an in-process app, on a free 127.0.0.1 port, in a background thread.
+
+    Starts in well under a second (no new interpreter), so tests of special settings stay fast.
+    """
+
+    def __init__(self, app: Any, ready_path: str | None = "/readyz", timeout: float = 30.0) -> None:
+        import uvicorn
+
+        self.port = free_port()
+        self.url = f"http://127.0.0.1:{self.port}"
+        config = uvicorn.Config(app, host="127.0.0.1", port=self.port, log_config=None, access_log=False,
+                                lifespan="on", timeout_graceful_shutdown=2)
+        self._server = uvicorn.Server(config)
+        self._thread = threading.Thread(target=self._server.run, name=f"uvicorn-{self.port}", daemon=True)
+        self._ready_path = ready_path
+        self._timeout = timeout
+
+    def __enter__(self) -> ThreadedServer:
+        self._thread.start()
+        deadline = time.monotonic() + self._timeout
+        while not self._server.started:
+            if not self._thread.is_alive() or time.monotonic() > deadline:
+                raise RuntimeError("threaded uvicorn did not start")
+            time.sleep(0.01)
+        while self._ready_path is not None:
+            if httpx.get(self.url + self._ready_path, timeout=2).status_code == 200:
+                break
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"{self._ready_path} never answered 200")
+            time.sleep(0.02)
+        return self
+
+    def client(self, **kwargs: Any) -> httpx.Client:
+        return httpx.Client(base_url=self.url, timeout=30.0, **kwargs)
+
+    def stop(self) -> None:
+        self._server.should_exit = True
+        self._thread.join(30)
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()

@@ -17,6 +17,7 @@ import httpx
 import numpy as np
 import pytest
 
+from graphwrit3r.clients.local_server import LocalServer, ThreadedServer
 from graphwrit3r.model import DecodeEvent, GenerationCancelled
 from graphwrit3r.model.io import (
     GaussianSplat,
@@ -29,7 +30,6 @@ from graphwrit3r.model.io import (
 from graphwrit3r.schemas.graph import ModelInfo, Relationship, SceneGraph, SceneObject
 from graphwrit3r.server.app import create_app
 from graphwrit3r.server.settings import ServerSettings
-from graphwrit3r.server.testing import ServerProcess, ThreadedServer, start_server
 
 SAMPLES = Path(__file__).resolve().parents[3] / "shared" / "samples" / "splats"
 MAIN_SERVER_ENV = {
@@ -48,10 +48,9 @@ def checkpoint(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="session")
-def server(checkpoint: Path, tmp_path_factory: pytest.TempPathFactory) -> Iterator[ServerProcess]:
+def server(checkpoint: Path, tmp_path_factory: pytest.TempPathFactory) -> Iterator[LocalServer]:
     """The default server, shared by the tests that need no special settings."""
-    proc = start_server(checkpoint, tmp_path_factory.mktemp("server-data"),
-                        MAIN_SERVER_ENV)
+    proc = start_server(checkpoint, tmp_path_factory.mktemp("server-data"), MAIN_SERVER_ENV)
     yield proc
     assert proc.stop() in (0, -signal.SIGTERM)  # uvicorn re-raises SIGTERM after a clean shutdown
     assert "server stopped" in proc.log()
@@ -178,6 +177,11 @@ class ControlledModel:
             if should_stop is not None and should_stop():
                 raise GenerationCancelled("stopped")
         return [self._graph(r.get("inputs")) for r in requests]
+
+
+def start_server(checkpoint: Path, data_dir: Path, env: dict[str, str] | None = None) -> LocalServer:
+    """``graphwrit3r serve`` on ``checkpoint`` as its own process; a short shutdown grace keeps tests quick."""
+    return LocalServer(checkpoint, data_dir=data_dir, env={"GRAPHWRIT3R_SHUTDOWN_GRACE_S": "5", **(env or {})}).start()
 
 
 def threaded_app(tmp_path: Path, model, **settings):

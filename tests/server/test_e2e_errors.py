@@ -33,7 +33,7 @@ def test_upload_over_limit_while_streaming_is_413(server, api):
         response = client.post("/v1/scene-graphs", content=body(),
                                headers={"Content-Type": f"multipart/form-data; boundary={boundary}"})
     api.assert_error(response, 413, "file_too_large")
-    assert not list((server.data_dir / "uploads").glob("*big*")), "partial upload left on disk"
+    assert not list((server.serve_dir / "uploads").glob("*big*")), "partial upload left on disk"
 
 
 def test_unknown_format_is_415(server, api, tmp_path):

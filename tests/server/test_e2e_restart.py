@@ -29,10 +29,10 @@ def _left_behind(data_dir, scan, job_id: str, status: JobStatus, attempts: int, 
 
 def test_crash_and_restart_keep_graphs_and_jobs(server, scans, api):
     scan = scans["ply_binary"][1]
-    storage = SQLiteStorage(server.data_dir / "graphwrit3r.sqlite3")  # WAL: a second writer is fine
-    storage.put_job(_left_behind(server.data_dir, scan, "queued1", JobStatus.QUEUED, 0, 3))
-    storage.put_job(_left_behind(server.data_dir, scan, "running1", JobStatus.RUNNING, 1, 2))
-    storage.put_job(_left_behind(server.data_dir, scan, "exhausted", JobStatus.RUNNING, 2, 1))
+    storage = SQLiteStorage(server.serve_dir / "graphwrit3r.sqlite3")  # WAL: a second writer is fine
+    storage.put_job(_left_behind(server.serve_dir, scan, "queued1", JobStatus.QUEUED, 0, 3))
+    storage.put_job(_left_behind(server.serve_dir, scan, "running1", JobStatus.RUNNING, 1, 2))
+    storage.put_job(_left_behind(server.serve_dir, scan, "exhausted", JobStatus.RUNNING, 2, 1))
     storage.close()
     old = SceneGraph(objects=[SceneObject(id=0, label="sofa", center=(1, 1, 0.4), size=(2, 1, 0.8), yaw=0)])
     with server.client() as client:
@@ -51,7 +51,7 @@ def test_crash_and_restart_keep_graphs_and_jobs(server, scans, api):
         assert client.get("/v1/jobs/running1").json()["attempts"] == 2
         exhausted = client.get("/v1/jobs/exhausted").json()
         assert exhausted["status"] == "failed" and exhausted["error"]["code"] == "interrupted"
-        assert not (server.data_dir / "uploads" / "queued1-point_cloud.ply").exists(), "upload kept"
+        assert not (server.serve_dir / "uploads" / "queued1-point_cloud.ply").exists(), "upload kept"
         # a finished job's event stream, after its live log is gone, is a summary ending in the graph
         kinds = [line.split(": ", 1)[1] for line in client.get("/v1/jobs/queued1/events").text.splitlines()
                  if line.startswith("event: ")]

@@ -15,13 +15,13 @@ from pathlib import Path
 import orjson
 import pytest
 
+from graphwrit3r.clients.local_server import LocalServer
 from graphwrit3r.server.hostile_files import (
     ply_many_properties,
     spz_gzip_bomb,
     spz_v4_overclaim,
 )
 from graphwrit3r.server.model_protocol import server_read_limits
-from graphwrit3r.server.testing import ServerProcess, start_server
 
 MIB = 1 << 20
 UPLOAD_LIMIT = 4 * MIB
@@ -35,7 +35,8 @@ CONCURRENT_BOUND = READ_SLOTS * SINGLE_BOUND  # reads beyond the slots wait, so 
 def hostile(checkpoint: Path, tmp_path_factory: pytest.TempPathFactory):
     env = {"GRAPHWRIT3R_MAX_UPLOAD_BYTES": str(UPLOAD_LIMIT), "GRAPHWRIT3R_MAX_CONCURRENT_READS": str(READ_SLOTS),
            "GRAPHWRIT3R_MAX_QUEUE": "64"}
-    proc = start_server(checkpoint, tmp_path_factory.mktemp("hostile"), env)
+    proc = LocalServer(checkpoint, data_dir=tmp_path_factory.mktemp("hostile"),
+                       env={"GRAPHWRIT3R_SHUTDOWN_GRACE_S": "5", **env}).start()
     yield proc
     proc.stop()
     log = proc.log()
@@ -62,7 +63,7 @@ def _rss(pid: int) -> int:
 class PeakRss:
     """Samples the server's VmRSS every 5 ms; ``growth`` is the peak above the RSS at the start."""
 
-    def __init__(self, server: ServerProcess) -> None:
+    def __init__(self, server: LocalServer) -> None:
         self.pid = server.process.pid
         self.start = self.peak = _rss(self.pid)
         self._stop = threading.Event()
@@ -85,7 +86,7 @@ class PeakRss:
         return self.peak - self.start
 
 
-def _post(server: ServerProcess, field: str, path: Path, options: str | None = None):
+def _post(server: LocalServer, field: str, path: Path, options: str | None = None):
     files = {field: (path.name, path.read_bytes(), "application/octet-stream")}
     if options is not None:
         files["options"] = (None, options, "application/json")
@@ -93,7 +94,7 @@ def _post(server: ServerProcess, field: str, path: Path, options: str | None = N
         return c.post("/v1/scene-graphs", files=files)
 
 
-def _healthy(server: ServerProcess) -> None:
+def _healthy(server: LocalServer) -> None:
     assert server.process.poll() is None, server.log()[-3000:]
     with server.client() as c:
         assert c.get("/healthz").status_code == 200

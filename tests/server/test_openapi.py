@@ -7,11 +7,11 @@ import re
 import httpx
 import pytest
 
+from graphwrit3r.clients.local_server import ThreadedServer
 from graphwrit3r.schemas import api as api_models
 from graphwrit3r.schemas import graph as graph_models
 from graphwrit3r.server.app import create_app
 from graphwrit3r.server.settings import ServerSettings
-from graphwrit3r.server.testing import ThreadedServer
 
 OPERATION_IDS = {
     ("get", "/healthz"): "healthz", ("get", "/readyz"): "readyz", ("get", "/metrics"): "metrics",

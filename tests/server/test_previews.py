@@ -79,7 +79,7 @@ def test_preview_lives_as_long_as_its_graph(server: LocalServer, tmp_path: Path)
     path = tmp_path / "room.ply"
     write_point_cloud_ply(path, _cloud(500))
     graph_id = _infer(server, path, "point_cloud")
-    stored = server.data_dir / "data" / "previews" / f"{graph_id}.gw3p"
+    stored = server.serve_dir / "previews" / f"{graph_id}.gw3p"
     assert stored.exists()
     assert httpx.delete(f"{server.url}/v1/scene-graphs/{graph_id}", timeout=30).status_code == 204
     answer = httpx.get(f"{server.url}/v1/scene-graphs/{graph_id}/preview", timeout=30)

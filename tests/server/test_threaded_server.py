@@ -103,9 +103,9 @@ def test_cancel_and_timeout_stop_a_running_batch_within_two_seconds(api, scans, 
     """The batch decode gets should_stop: one job's cancel ends the batch, the others finish one by one."""
     import threading
 
+    from graphwrit3r.clients.local_server import ThreadedServer
     from graphwrit3r.server.app import create_app
     from graphwrit3r.server.settings import ServerSettings
-    from graphwrit3r.server.testing import ThreadedServer
 
     model = api.ControlledModel(blocking=True, batching=True)
     ready = threading.Event()
@@ -128,9 +128,9 @@ def test_cancel_and_timeout_stop_a_running_batch_within_two_seconds(api, scans, 
 
 def test_upload_is_accepted_before_the_model_is_ready(api, scans, tmp_path):
     """Jobs queue durably while the model loads; /readyz says 503 until it is warmed up."""
+    from graphwrit3r.clients.local_server import ThreadedServer
     from graphwrit3r.server.app import create_app
     from graphwrit3r.server.settings import ServerSettings
-    from graphwrit3r.server.testing import ThreadedServer
 
     slow = api.ControlledModel()
     slow.warmup = lambda: time.sleep(1.0)
@@ -145,9 +145,9 @@ def test_upload_is_accepted_before_the_model_is_ready(api, scans, tmp_path):
 
 
 def test_model_load_failure_is_reported_on_readyz(tmp_path):
+    from graphwrit3r.clients.local_server import ThreadedServer
     from graphwrit3r.server.app import create_app
     from graphwrit3r.server.settings import ServerSettings
-    from graphwrit3r.server.testing import ThreadedServer
 
     def broken_loader(settings):
         raise ValueError("config.json is not a GraphWrit3R config")

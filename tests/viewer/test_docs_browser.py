@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
+from graphwrit3r.clients.local_server import ThreadedServer
 from graphwrit3r.server.app import create_app
 from graphwrit3r.server.settings import ServerSettings
-from graphwrit3r.server.testing import ThreadedServer
 
 
 def _no_model(_settings):
