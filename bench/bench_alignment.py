@@ -19,7 +19,7 @@ from timing import best_of
 
 from graphwrit3r.model.io.types import PointCloud
 from graphwrit3r.model.preprocess.scene import prepare_scene
-from graphwrit3r.model.preprocess.wall_alignment import scan_alignment
+from graphwrit3r.model.preprocess.wall_alignment import scan_wall_alignment
 from graphwrit3r.model.synth import SynthConfig, generate_scene, scene_seed
 
 RESULTS = Path(__file__).resolve().parent / "results" / "bench_alignment.json"
@@ -44,10 +44,10 @@ def main() -> None:
             return prepare_scene(c, None, cell_size=0.025, max_voxels=6000)
 
         def align(c=cloud):
-            return scan_alignment(c, None).point_cloud(c)
+            return scan_wall_alignment(c, None).point_cloud(c)
 
         base, extra = best_of(prepare, args.repeats), best_of(align, args.repeats)
-        angle = math.degrees(scan_alignment(cloud, None).angle)
+        angle = math.degrees(scan_wall_alignment(cloud, None).angle)
         rows.append({"scan": name, "points": len(cloud), "prepare_seconds": base, "align_seconds": extra,
                      "ratio_vs_prepare": extra / base, "angle_degrees": angle})
         print(f"{name:<28}{base:>11.3f}{extra:>10.3f}{extra / base:>8.2f}{angle:>11.2f}")

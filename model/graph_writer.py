@@ -32,7 +32,7 @@ from graphwrit3r.model.language.tokenizer import bin_token_ids
 from graphwrit3r.model.network import GraphWriterModel
 from graphwrit3r.model.preprocess.gravity import scan_gravity
 from graphwrit3r.model.preprocess.scene import PreparedScene, prepare_scene
-from graphwrit3r.model.preprocess.wall_alignment import YawAlignment, scan_alignment
+from graphwrit3r.model.preprocess.wall_alignment import WallAlignment, scan_wall_alignment
 from graphwrit3r.schemas import (
     BinnedObject,
     Frame,
@@ -124,7 +124,7 @@ class GraphWriter:
         gravity = scan_gravity(point_cloud, gaussians, up_axis, seed=seed)
         point_cloud = None if point_cloud is None else gravity.point_cloud(point_cloud)
         gaussians = None if gaussians is None else gravity.gaussians(gaussians)
-        alignment = scan_alignment(point_cloud, gaussians, seed=seed) if align_walls else YawAlignment()
+        alignment = scan_wall_alignment(point_cloud, gaussians, seed=seed) if align_walls else WallAlignment()
         scene = prepare_scene(
             None if point_cloud is None else alignment.point_cloud(point_cloud),
             None if gaussians is None else alignment.gaussians(gaussians),
@@ -134,7 +134,7 @@ class GraphWriter:
             bin_margin=self.config.bin_origin_margin,
             framing=self.config.framing,
         )
-        scene.alignment = alignment
+        scene.wall_alignment = alignment
         scene.gravity = gravity
         return scene
 
@@ -164,7 +164,7 @@ class GraphWriter:
                 given = None
                 if opt.objects is not None:
                     given = [
-                        object_to_binned(scene.alignment.given_to_aligned(o), scene.bin_origin, self.config.bins, k)
+                        object_to_binned(scene.wall_alignment.given_to_aligned(o), scene.bin_origin, self.config.bins, k)
                         for k, o in enumerate(opt.objects)
                     ]
                 elif _separate_pass(opt):
@@ -286,7 +286,7 @@ class GraphWriter:
 
     def _scene_object(self, obj: BinnedObject, scene: PreparedScene, confidence: float) -> SceneObject:
         """A decoded box in metres, in the input frame."""
-        return scene.alignment.object_to_input(binned_object_to_scene(obj, scene.bin_origin, self.config.bins, confidence))
+        return scene.wall_alignment.object_to_input(binned_object_to_scene(obj, scene.bin_origin, self.config.bins, confidence))
 
     def _decoded_objects(
         self, result: DecodeResult, scene: PreparedScene, options: GenerateOptions

@@ -236,7 +236,7 @@ class GraphWriterModel(nn.Module):
         return self.llm.get_input_embeddings()(ids)
 
 
-def alignment_pairs(encoded: EncodedScene) -> tuple[torch.Tensor, torch.Tensor] | None:
+def token_alignment_pairs(encoded: EncodedScene) -> tuple[torch.Tensor, torch.Tensor] | None:
     """Co-located (point, splat) token pairs of a dual-modality scene, or None.
 
     With fine tokens the pairs are the parent tokens of the co-located fine cells (the encoders'

@@ -68,7 +68,7 @@ class SceneGrounding:
             n = len(encoder_input.grid_coord)
             members = encoder_input.sample_voxel
             counts.append(np.bincount(members[members >= 0], minlength=n)[:n] if members is not None else np.ones(n))
-            centers.append(scene.alignment.to_input(scene.grid.cell_centers(encoder_input.grid_coord)))
+            centers.append(scene.wall_alignment.to_input(scene.grid.cell_centers(encoder_input.grid_coord)))
         grounding = cls(ScanCells(np.concatenate(centers), np.concatenate(counts), scene.grid.cell_size), **settings)
         grounding.seconds += time.perf_counter() - started
         return grounding

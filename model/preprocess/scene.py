@@ -10,7 +10,7 @@ from graphwrit3r.model.io.types import GaussianSplat, PointCloud
 from graphwrit3r.model.io.voxelize import GridSpec, Voxels, shared_grid, subsample_voxels, voxelize
 from graphwrit3r.model.preprocess.framing import robust_framing
 from graphwrit3r.model.preprocess.rigid import RigidTransform
-from graphwrit3r.model.preprocess.wall_alignment import YawAlignment
+from graphwrit3r.model.preprocess.wall_alignment import WallAlignment
 
 FRAMINGS = ("robust", "extent")  # see model/preprocess/framing.py; "extent": the minimum corner of all points
 
@@ -31,7 +31,7 @@ class PreparedScene:
     splat: EncoderInput | None
     voxel_counts: dict[str, int]
     bin_origin: tuple[float, float, float]  # where position bin 0 lies (metres, aligned frame)
-    alignment: YawAlignment = field(default_factory=YawAlignment)  # aligned frame -> gravity frame
+    wall_alignment: WallAlignment = field(default_factory=WallAlignment)  # aligned frame -> gravity frame
     gravity: RigidTransform = field(default_factory=RigidTransform)  # input frame -> gravity frame (z up)
     framed_out: dict[str, int] = field(default_factory=dict)  # samples left off the grid, per input
 

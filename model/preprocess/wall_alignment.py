@@ -31,7 +31,7 @@ SEARCH_STAGES: tuple[tuple[float, float, float], ...] = ((45.0, 0.5, 0.05), (1.0
 
 
 @dataclass(frozen=True)
-class YawAlignment:
+class WallAlignment:
     """A turn about the vertical axis through ``pivot`` (metres, input frame) by ``-angle``.
 
     ``angle`` (radians, in [-pi/4, pi/4)) is the walls' direction in the input frame; 0 leaves
@@ -154,7 +154,7 @@ def _wall_yaw(xy: np.ndarray) -> float:
     return wrap_quarter_turn(best)
 
 
-def scan_alignment(point_cloud: PointCloud | None, gaussians: GaussianSplat | None, seed: int = 0) -> YawAlignment:
+def scan_wall_alignment(point_cloud: PointCloud | None, gaussians: GaussianSplat | None, seed: int = 0) -> WallAlignment:
     """The alignment measured on the point cloud, or on the opaque splat centres when there is none.
 
     Any pivot turns back exactly; the sample's centre keeps the turned scan where the scan was.
@@ -164,10 +164,10 @@ def scan_alignment(point_cloud: PointCloud | None, gaussians: GaussianSplat | No
     elif gaussians is not None:
         xyz = gaussians.xyz[np.asarray(gaussians.opacity) >= MIN_SPLAT_OPACITY]
     else:
-        return YawAlignment()
+        return WallAlignment()
     xy = plan_sample(xyz, seed=seed)
     angle = _wall_yaw(xy)
     if angle == 0.0:
-        return YawAlignment()
+        return WallAlignment()
     center = xy.mean(axis=0)
-    return YawAlignment(angle=angle, pivot=(float(center[0]), float(center[1])))
+    return WallAlignment(angle=angle, pivot=(float(center[0]), float(center[1])))

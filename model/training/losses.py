@@ -38,7 +38,7 @@ def mse_loss(student: torch.Tensor, teacher: torch.Tensor) -> torch.Tensor:
     return F.mse_loss(student.float(), teacher.float())
 
 
-def alignment_loss(
+def token_alignment_loss(
     point_tokens: torch.Tensor, splat_tokens: torch.Tensor, weights: AlignmentWeights = AlignmentWeights()
 ) -> dict[str, torch.Tensor]:
     """The weighted alignment terms for one scene's co-located token pairs (point side detached)."""
@@ -52,7 +52,7 @@ def alignment_loss(
     return terms
 
 
-def alignment_alpha(step: int, total_steps: int, alpha: float = 0.25) -> float:
+def token_alignment_alpha(step: int, total_steps: int, alpha: float = 0.25) -> float:
     """α for the first half of training, 0 after (the paper's schedule)."""
     return alpha if step < total_steps // 2 else 0.0
 

@@ -22,7 +22,7 @@ from graphwrit3r.memory import release_free_memory
 from graphwrit3r.model.checkpoint.factory import new_model
 from graphwrit3r.model.checkpoint.store import load_checkpoint, resolve_device, save_checkpoint
 from graphwrit3r.model.language.prompt import PromptBuilder
-from graphwrit3r.model.network import GraphWriterModel, alignment_pairs
+from graphwrit3r.model.network import GraphWriterModel, token_alignment_pairs
 from graphwrit3r.model.synth import SynthConfig
 from graphwrit3r.model.training.cell_classes import cell_class_targets
 from graphwrit3r.model.training.config import TrainConfig
@@ -38,9 +38,9 @@ from graphwrit3r.model.training.data import (
 )
 from graphwrit3r.model.training.losses import (
     AlignmentWeights,
-    alignment_alpha,
-    alignment_loss,
     cell_class_loss,
+    token_alignment_alpha,
+    token_alignment_loss,
 )
 
 IGNORE = -100
@@ -161,9 +161,9 @@ class Trainer:
         with torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=self.cfg.bf16):
             out = model.llm(inputs_embeds=inputs, attention_mask=mask, labels=label_batch)
         losses = {"ce": out.loss}
-        alpha = alignment_alpha(step, self.cfg.steps, self.cfg.alignment_alpha)
+        alpha = token_alignment_alpha(step, self.cfg.steps, self.cfg.alignment_alpha)
         align_terms = [] if alpha <= 0 else [
-            alignment_loss(*pairs, self.align_weights) for enc in encoded if (pairs := alignment_pairs(enc)) is not None
+            token_alignment_loss(*pairs, self.align_weights) for enc in encoded if (pairs := token_alignment_pairs(enc)) is not None
         ]
         if align_terms:
             for key in ("nce", "cosine", "mse", "total"):

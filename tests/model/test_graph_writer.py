@@ -134,11 +134,11 @@ def test_should_stop_cancels(tiny_writer):
 
 def test_turned_scan_is_decoded_aligned_and_returned_in_its_own_frame(tiny_writer):
     """With ``align_walls`` the model reads the scan turned onto its walls, and every box is turned back."""
-    from graphwrit3r.model.preprocess.wall_alignment import scan_alignment
+    from graphwrit3r.model.preprocess.wall_alignment import scan_wall_alignment
     from graphwrit3r.model.synth import SynthConfig, generate_scene, scene_seed
 
     cloud = generate_scene(scene_seed("test", 4), SynthConfig(make_gaussians=False, min_points=3000, max_points=4000)).point_cloud
-    alignment = scan_alignment(cloud, None)
+    alignment = scan_wall_alignment(cloud, None)
     assert abs(alignment.angle) > 0.5, "test room 4 is turned by about 40 degrees"
     limits = {"temperature": 1.0, "seed": 0, "max_objects": 4, "max_relationships": 2, "max_new_tokens": 300, "merge_iou": None}
     events, data = _final(tiny_writer, point_cloud=cloud, options=GenerateOptions(min_evidence=None, **limits))

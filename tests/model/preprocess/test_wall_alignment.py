@@ -9,9 +9,9 @@ import pytest
 
 from graphwrit3r.model.io.types import GaussianSplat, PointCloud
 from graphwrit3r.model.preprocess.wall_alignment import (
-    YawAlignment,
+    WallAlignment,
     estimate_wall_yaw,
-    scan_alignment,
+    scan_wall_alignment,
     turn_about_z,
     turn_quaternions,
     wrap_quarter_turn,
@@ -55,7 +55,7 @@ def test_no_walls_no_turn():
     disc = rng.normal(0.0, 1.0, (20_000, 3))  # isotropic: no direction stands out
     assert estimate_wall_yaw(disc) == 0.0
     assert estimate_wall_yaw(_room_outline(rng)[:10]) == 0.0
-    assert scan_alignment(None, None).is_identity
+    assert scan_wall_alignment(None, None).is_identity
 
 
 def test_far_outliers_neither_mislead_nor_stall_the_search():
@@ -72,14 +72,14 @@ def test_wall_direction_of_generated_rooms():
     for index in range(6):
         scene = generate_scene(scene_seed("test", index), SynthConfig(make_gaussians=True, max_points=30_000, max_splats=30_000))
         wall = next(o for o in scene.graph.objects if o.label == "wall")
-        for alignment in (scan_alignment(scene.point_cloud, None), scan_alignment(None, scene.gaussians)):
+        for alignment in (scan_wall_alignment(scene.point_cloud, None), scan_wall_alignment(None, scene.gaussians)):
             assert math.degrees(_quarter_turn_error(alignment.angle, wall.yaw)) < 0.3
             found += not alignment.is_identity
     assert found >= 4, "most test rooms are turned, so most alignments turn"
 
 
 def test_turn_there_and_back_is_exact():
-    alignment = YawAlignment(angle=0.4, pivot=(2.0, -1.0))
+    alignment = WallAlignment(angle=0.4, pivot=(2.0, -1.0))
     xyz = np.random.default_rng(3).uniform(-5, 5, (100, 3))
     aligned = alignment.to_aligned(xyz)
     assert np.allclose(aligned[:, 2], xyz[:, 2])
@@ -118,7 +118,7 @@ def test_splat_orientations_turn_with_the_scan():
 def test_scans_are_turned_as_rigid_bodies():
     rng = np.random.default_rng(5)
     n = 50
-    alignment = YawAlignment(angle=-0.3, pivot=(1.0, 1.0))
+    alignment = WallAlignment(angle=-0.3, pivot=(1.0, 1.0))
     cloud = PointCloud(xyz=rng.random((n, 3), dtype=np.float32), rgb=rng.random((n, 3), dtype=np.float32),
                        normals=np.tile(np.array([[1.0, 0.0, 0.0]], np.float32), (n, 1)))
     turned = alignment.point_cloud(cloud)

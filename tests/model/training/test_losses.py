@@ -4,12 +4,12 @@ import torch
 
 from graphwrit3r.model.training.losses import (
     AlignmentWeights,
-    alignment_alpha,
-    alignment_loss,
     cell_class_loss,
     cosine_loss,
     info_nce,
     mse_loss,
+    token_alignment_alpha,
+    token_alignment_loss,
 )
 
 
@@ -36,7 +36,7 @@ def test_weighted_total_and_gradient_only_on_student():
     student = torch.tensor([[1.0, 0.5], [0.2, 2.0]], requires_grad=True)
     teacher = torch.tensor([[3.0, 0.1], [1.0, 1.0]], requires_grad=True)
     weights = AlignmentWeights(nce=0.5, cosine=2.0, mse=3.0)
-    terms = alignment_loss(teacher, student, weights)
+    terms = token_alignment_loss(teacher, student, weights)
     expected = 0.5 * terms["nce"] + 2.0 * terms["cosine"] + 3.0 * terms["mse"]
     assert torch.allclose(terms["total"], expected)
     terms["total"].backward()
@@ -45,9 +45,9 @@ def test_weighted_total_and_gradient_only_on_student():
 
 
 def test_alpha_schedule_is_on_for_the_first_half_only():
-    assert alignment_alpha(0, 100) == 0.25
-    assert alignment_alpha(49, 100) == 0.25
-    assert alignment_alpha(50, 100) == 0.0
+    assert token_alignment_alpha(0, 100) == 0.25
+    assert token_alignment_alpha(49, 100) == 0.25
+    assert token_alignment_alpha(50, 100) == 0.0
 
 
 def test_cell_class_loss_sums_classes_and_averages_cells():
