@@ -19,7 +19,7 @@ from graphwrit3r.model.generation.decoding import (
 )
 from graphwrit3r.model.generation.merging import DuplicateMerger, merge_duplicates
 from graphwrit3r.model.grounding.scene import SceneGrounding
-from graphwrit3r.model.io.types import GaussianSplat, PointCloud
+from graphwrit3r.model.io.types import GaussianSplat, PointCloud, scan_input
 from graphwrit3r.model.language.codec import (
     RELATIONSHIPS_OPEN,
     binned_object_to_scene,
@@ -51,21 +51,7 @@ from graphwrit3r.schemas import (
 
 def scan_inputs(point_cloud: PointCloud | None, gaussians: GaussianSplat | None) -> list[ScanInput]:
     """Describe the uploaded scans from their reader reports (or their sizes when unread)."""
-    entries = []
-    for scan in (point_cloud, gaussians):
-        if scan is None:
-            continue
-        report = scan.report
-        entries.append(
-            ScanInput(
-                modality=scan.modality.value,
-                format=report.format if report else "array",
-                count=report.count if report else len(scan),
-                kept=report.kept if report else len(scan),
-                dropped=dict(report.dropped) if report else {},
-            )
-        )
-    return entries
+    return [scan_input(scan) for scan in (point_cloud, gaussians) if scan is not None]
 
 
 class GraphWriter:

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from graphwrit3r.memory import release_free_memory
-from graphwrit3r.model.io.types import GaussianSplat, PointCloud, ScanFormatError
+from graphwrit3r.model.io.types import GaussianSplat, PointCloud, ScanFormatError, scan_input
 from graphwrit3r.schemas.api import ErrorInfo, JobEventType, JobStatus
 from graphwrit3r.schemas.graph import ScanInput, SceneGraph
 from graphwrit3r.schemas.options import GenerateOptions
@@ -83,16 +83,7 @@ def read_uploads(reader: ScanReader, files: list[UploadedFile]) -> PreparedScan:
             if isinstance(scan, GaussianSplat):  # splat centres and colours are a valid point cloud
                 scan = PointCloud(xyz=scan.xyz, rgb=scan.rgb, report=scan.report)
             prepared.point_cloud = scan
-        report = scan.report
-        prepared.inputs.append(
-            ScanInput(
-                modality=upload.modality,
-                format=report.format if report else Path(upload.filename).suffix.lstrip(".") or "unknown",
-                count=report.count if report else len(scan),
-                kept=report.kept if report else len(scan),
-                dropped=dict(report.dropped) if report else {},
-            )
-        )
+        prepared.inputs.append(scan_input(scan, Path(upload.filename).suffix.lstrip(".") or "unknown"))
     return prepared
 
 
@@ -334,8 +325,8 @@ class JobService:
         if prepared is None:
             prepared = read_uploads(self.reader, job.files)
         self.metrics.stage_seconds.labels("read").observe(time.monotonic() - started)
-        for scan_input in prepared.inputs:
-            self.metrics.scan_elements.labels(scan_input.modality).observe(scan_input.kept)
+        for entry in prepared.inputs:
+            self.metrics.scan_elements.labels(entry.modality).observe(entry.kept)
         return prepared
 
     def _run_one(self, model: SceneGraphModel, job: JobRecord, ctx: _Running, prepared: PreparedScan | None) -> None:

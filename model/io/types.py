@@ -13,6 +13,7 @@ from enum import StrEnum
 import numpy as np
 
 from graphwrit3r.schemas.errors import CodedError
+from graphwrit3r.schemas.graph import ScanInput
 
 
 class Modality(StrEnum):
@@ -85,3 +86,15 @@ class GaussianSplat:
 
 
 Scan = PointCloud | GaussianSplat
+
+
+def scan_input(scan: Scan, unread_format: str = "array") -> ScanInput:
+    """The graph's record of one input, from its reader report (or its size when it was never read)."""
+    report = scan.report
+    return ScanInput(
+        modality=scan.modality.value,
+        format=report.format if report else unread_format,
+        count=report.count if report else len(scan),
+        kept=report.kept if report else len(scan),
+        dropped=dict(report.dropped) if report else {},
+    )
