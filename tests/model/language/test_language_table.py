@@ -6,6 +6,7 @@ import json
 from dataclasses import replace
 
 import pytest
+from tokenizers import Tokenizer
 
 from graphwrit3r.model.checkpoint.store import default_model_dir
 from graphwrit3r.model.language import codec
@@ -22,7 +23,7 @@ from graphwrit3r.schemas.decoder_language import (
 )
 
 GRAPH = BinnedSceneGraph(
-    objects=[BinnedObject(id=0, label='a "b" \\ c', center=(1, 2, 3), size=(4, 5, 6), yaw=7),
+    objects=[BinnedObject(id=0, label="floor lamp", center=(1, 2, 3), size=(4, 5, 6), yaw=7),
              BinnedObject(id=1, label="desk", center=(10, 20, 30), size=(40, 50, 60), yaw=1279)],
     relationships=[BinnedRelationship(subject=1, predicate="next to", object=0)],
 )
@@ -54,9 +55,19 @@ def _split(text: str, language: Language) -> tuple[str, str]:
 
 
 def test_the_bundled_tokenizer_holds_the_tables_pieces_in_order():
-    added = json.loads((default_model_dir() / "tokenizer.json").read_text())["added_tokens"]
-    contents = [t["content"] for t in added if not t["special"]]
-    assert tuple(contents[: len(JSON_PIECES)]) == LANGUAGE.token_pieces() == JSON_PIECES
+    """The bundled model was trained on these pieces: each is one token, added in the table's order."""
+    assert LANGUAGE.token_pieces() == JSON_PIECES
+    vocab = Tokenizer.from_file(str(default_model_dir() / "tokenizer.json")).get_vocab()
+    ids = [vocab[piece] for piece in JSON_PIECES]
+    added = [i for piece, i in zip(JSON_PIECES, ids, strict=True) if len(piece) > 1]  # 1-char pieces were bytes
+    assert added == list(range(added[0], added[0] + len(added)))
+
+
+def test_strings_with_escapes_round_trip():
+    graph = GRAPH.model_copy(update={"objects": [GRAPH.objects[0].model_copy(update={"label": 'a "b" \\ c\n'})]})
+    text = codec.binned_to_text(graph)
+    assert json.loads(text)["objects"][0]["label"] == 'a "b" \\ c\n'
+    assert codec.parse_object(codec.OBJECT_PATTERN.search(text)) == graph.objects[0]
 
 
 @pytest.mark.parametrize("language", [LANGUAGE, CHANGED], ids=["default", "changed"])
