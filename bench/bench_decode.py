@@ -59,8 +59,8 @@ def load_writer(model: str | None) -> GraphWriter:
 
 OLD_LOOP_REF = "78391ce"  # the decode loop before the static KV cache, loaded from git for the comparison
 OLD_IMPORTS = {  # where the old loop's imports live now
-    "graphwrit3r.model.language.grammar": "graphwrit3r.model.language.grammar",
-    "graphwrit3r.model.language.codec": "graphwrit3r.model.language.codec",
+    "graphwrit3r.model.grammar": "graphwrit3r.model.language.grammar",
+    "graphwrit3r.model.language": "graphwrit3r.model.language.codec",
 }
 
 

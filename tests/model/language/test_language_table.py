@@ -9,7 +9,7 @@ import pytest
 from tokenizers import Tokenizer
 
 from graphwrit3r.model.checkpoint.store import default_model_dir
-from graphwrit3r.model.language.codec import codec
+from graphwrit3r.model.language import codec
 from graphwrit3r.model.language.grammar import objects_grammar, relationships_grammar
 from graphwrit3r.model.language.tokenizer import JSON_PIECES, build_tokenizer
 from graphwrit3r.schemas.decoder_language import (
