@@ -53,9 +53,9 @@ def _case(rooms: int, model: str | None, big_points: int, out: mp.Queue) -> None
     import torch
 
     from graphwrit3r.model import GraphWriter
+    from graphwrit3r.model.checkpoint.factory import make_random_checkpoint
     from graphwrit3r.model.io.types import PointCloud
     from graphwrit3r.model.synth.apartment import generate_apartment
-    from graphwrit3r.model.testing import make_random_checkpoint
 
     torch.set_num_threads(1)
     with tempfile.TemporaryDirectory() as tmp:

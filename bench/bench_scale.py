@@ -26,8 +26,8 @@ from pathlib import Path
 import httpx
 import numpy as np
 
+from graphwrit3r.clients.local_server import LocalServer, free_port
 from graphwrit3r.model.io import PointCloud, write_point_cloud_ply
-from graphwrit3r.server.testing import free_port, start_server
 
 RESULTS = Path(__file__).resolve().parent / "results" / "bench_scale.json"
 OPTIONS = '{"max_objects": 2, "max_relationships": 2, "max_new_tokens": 96, "seed": 0}'
@@ -84,7 +84,7 @@ def main() -> None:
     args = parser.parse_args()
     work = Path(tempfile.mkdtemp(prefix="bench-scale-"))
     if args.model is None:
-        from graphwrit3r.model.testing import make_random_checkpoint
+        from graphwrit3r.model.checkpoint.factory import make_random_checkpoint
 
         args.model = make_random_checkpoint(work / "tiny")
     rng = np.random.default_rng(0)
@@ -93,7 +93,7 @@ def main() -> None:
     scan = (work / "room.ply").read_bytes()
     results: dict[str, dict] = {}
 
-    plain = start_server(args.model, work / "plain", {"GRAPHWRIT3R_MAX_QUEUE": "64", "GRAPHWRIT3R_MAX_BATCH": "4"})
+    plain = LocalServer(args.model, data_dir=work / "plain", env={"GRAPHWRIT3R_MAX_QUEUE": "64", "GRAPHWRIT3R_MAX_BATCH": "4"}).start()
     try:
         results["plain server"] = load(plain.url, scan, args.requests, args.clients)
     finally:

@@ -25,10 +25,10 @@ from pathlib import Path
 import numpy as np
 
 from graphwrit3r.model import GraphWriter
-from graphwrit3r.model.duplicates import merge_duplicates
 from graphwrit3r.model.evaluation import score_scene
 from graphwrit3r.model.evaluation.metrics import summarize
 from graphwrit3r.model.evaluation.rooms import score_rooms
+from graphwrit3r.model.generation.merging import merge_duplicates
 from graphwrit3r.model.io.types import PointCloud
 from graphwrit3r.model.synth import scene_seed
 from graphwrit3r.model.synth.apartment import generate_apartment

@@ -9,9 +9,8 @@ from pathlib import Path
 
 import torch
 
-from graphwrit3r.model.alignment import YawAlignment, scan_alignment
-from graphwrit3r.model.checkpoint import default_model_dir, load_checkpoint, save_checkpoint
-from graphwrit3r.model.decoding import (
+from graphwrit3r.model.checkpoint.store import default_model_dir, load_checkpoint, save_checkpoint
+from graphwrit3r.model.generation.decoding import (
     DecodeEvent,
     DecodeRequest,
     DecodeResult,
@@ -19,22 +18,23 @@ from graphwrit3r.model.decoding import (
     GrammarTokenizer,
     decode,
 )
-from graphwrit3r.model.duplicates import DuplicateMerger, merge_duplicates
-from graphwrit3r.model.grammar import BinVocabulary
+from graphwrit3r.model.generation.merging import DuplicateMerger, merge_duplicates
 from graphwrit3r.model.grounding.scene import SceneGrounding
-from graphwrit3r.model.inputs import PreparedScene, prepare_scene
-from graphwrit3r.model.io.types import GaussianSplat, PointCloud
-from graphwrit3r.model.language import (
+from graphwrit3r.model.io.types import GaussianSplat, PointCloud, scan_input
+from graphwrit3r.model.language.codec import (
     RELATIONSHIPS_OPEN,
     binned_object_to_scene,
     binned_relationship_to_scene,
     object_to_binned,
 )
+from graphwrit3r.model.language.grammar import BinVocabulary
+from graphwrit3r.model.language.prompt import PromptBuilder
+from graphwrit3r.model.language.tokenizer import bin_token_ids
 from graphwrit3r.model.network import GraphWriterModel
 from graphwrit3r.model.preprocess.gravity import scan_gravity
-from graphwrit3r.model.prompt import PromptBuilder
+from graphwrit3r.model.preprocess.scene import PreparedScene, prepare_scene
+from graphwrit3r.model.preprocess.wall_alignment import WallAlignment, scan_wall_alignment
 from graphwrit3r.model.tiling.writer import TilingLimits, stream_partitioned, wants_partition
-from graphwrit3r.model.tokenizer import bin_token_ids
 from graphwrit3r.schemas import (
     BinnedObject,
     Frame,
@@ -54,21 +54,7 @@ from graphwrit3r.schemas.options import Partition
 
 def scan_inputs(point_cloud: PointCloud | None, gaussians: GaussianSplat | None) -> list[ScanInput]:
     """Describe the uploaded scans from their reader reports (or their sizes when unread)."""
-    entries = []
-    for scan in (point_cloud, gaussians):
-        if scan is None:
-            continue
-        report = scan.report
-        entries.append(
-            ScanInput(
-                modality=scan.modality.value,
-                format=report.format if report else "array",
-                count=report.count if report else len(scan),
-                kept=report.kept if report else len(scan),
-                dropped=dict(report.dropped) if report else {},
-            )
-        )
-    return entries
+    return [scan_input(scan) for scan in (point_cloud, gaussians) if scan is not None]
 
 
 class GraphWriter:
@@ -124,11 +110,11 @@ class GraphWriter:
         up_axis: UpAxis = UpAxis.Z,
     ) -> PreparedScene:
         """Voxelize the scans, first turned so gravity points along -z (``model/preprocess/gravity.py``)
-        and their walls run along x and y (``model/alignment.py``)."""
+        and their walls run along x and y (``model/preprocess/wall_alignment.py``)."""
         gravity = scan_gravity(point_cloud, gaussians, up_axis, seed=seed)
         point_cloud = None if point_cloud is None else gravity.point_cloud(point_cloud)
         gaussians = None if gaussians is None else gravity.gaussians(gaussians)
-        alignment = scan_alignment(point_cloud, gaussians, seed=seed) if align_walls else YawAlignment()
+        alignment = scan_wall_alignment(point_cloud, gaussians, seed=seed) if align_walls else WallAlignment()
         scene = prepare_scene(
             None if point_cloud is None else alignment.point_cloud(point_cloud),
             None if gaussians is None else alignment.gaussians(gaussians),
@@ -138,7 +124,7 @@ class GraphWriter:
             bin_margin=self.config.bin_origin_margin,
             framing=self.config.framing,
         )
-        scene.alignment = alignment
+        scene.wall_alignment = alignment
         scene.gravity = gravity
         return scene
 
@@ -172,7 +158,7 @@ class GraphWriter:
                 given = None
                 if opt.objects is not None:
                     given = [
-                        object_to_binned(scene.alignment.given_to_aligned(o), scene.bin_origin, self.config.bins, k)
+                        object_to_binned(scene.wall_alignment.given_to_aligned(o), scene.bin_origin, self.config.bins, k)
                         for k, o in enumerate(opt.objects)
                     ]
                 elif _separate_pass(opt):
@@ -236,7 +222,7 @@ class GraphWriter:
         """``options`` restricted to the model's trained words unless they name their own or ask for open text.
 
         Why: every trained word is one token, and free text lets a small model wander from a word
-        into bin numbers and JSON pieces (the stage-8 model did so in 7 % of its predicates from
+        into bin numbers and JSON pieces (one bundled model did so in 7 % of its predicates from
         point clouds and 20 % with both scans, e.g. "10}]}").
         """
         if options.open_vocabulary:
@@ -309,7 +295,7 @@ class GraphWriter:
 
     def _scene_object(self, obj: BinnedObject, scene: PreparedScene, confidence: float) -> SceneObject:
         """A decoded box in metres, in the input frame."""
-        return scene.alignment.object_to_input(binned_object_to_scene(obj, scene.bin_origin, self.config.bins, confidence))
+        return scene.wall_alignment.object_to_input(binned_object_to_scene(obj, scene.bin_origin, self.config.bins, confidence))
 
     def _decoded_objects(
         self, result: DecodeResult, scene: PreparedScene, options: GenerateOptions
@@ -428,7 +414,7 @@ def _joined(objects: DecodeResult, relationships: DecodeResult) -> DecodeResult:
     Tokens add up; the text is two JSON lines: the objects document, then ``{"relationships":[...]}``
     whose ids are positions in the kept-object list the second prompt held.
     """
-    second_line = '{"relationships":[' + relationships.text.removeprefix("]," + RELATIONSHIPS_OPEN)
+    second_line = "{" + RELATIONSHIPS_OPEN + relationships.text.removeprefix("]," + RELATIONSHIPS_OPEN)
     return DecodeResult(
         objects=objects.objects,
         object_confidence=objects.object_confidence,

@@ -55,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
     configure_logging(settings.log_level)
     if args.ray:
         return _run_ray(args, settings)
-    from graphwrit3r.model.memory import map_large_blocks
+    from graphwrit3r.memory import map_large_blocks
 
     map_large_blocks()  # concurrent reads must not stack unreturned arena pages (docs/hardening.md)
     try:

@@ -19,15 +19,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from graphwrit3r.model.geometry.box import Box
 from graphwrit3r.schemas.graph import GraphWarning, Relationship, SceneObject
 
 from .evidence import ObjectEvidence, ScanCells, object_evidence
-from .geometry import Box
 from .predicates import consistency
 from .room import RoomStructure, room_structure
 
 if TYPE_CHECKING:
-    from graphwrit3r.model.inputs import PreparedScene
+    from graphwrit3r.model.preprocess.scene import PreparedScene
 
 WALL_LABELS = frozenset({"wall", "door", "window", "ceiling"})
 FLOOR_LABELS = frozenset({"floor"})
@@ -68,7 +68,7 @@ class SceneGrounding:
             n = len(encoder_input.grid_coord)
             members = encoder_input.sample_voxel
             counts.append(np.bincount(members[members >= 0], minlength=n)[:n] if members is not None else np.ones(n))
-            centers.append(scene.alignment.to_input(scene.grid.cell_centers(encoder_input.grid_coord)))
+            centers.append(scene.wall_alignment.to_input(scene.grid.cell_centers(encoder_input.grid_coord)))
         grounding = cls(ScanCells(np.concatenate(centers), np.concatenate(counts), scene.grid.cell_size), **settings)
         grounding.seconds += time.perf_counter() - started
         return grounding

@@ -6,12 +6,14 @@ docstring for formats whose frame convention differs).
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from enum import StrEnum
 
 import numpy as np
 
 from graphwrit3r.schemas.errors import CodedError
+from graphwrit3r.schemas.graph import ScanInput
 
 
 class Modality(StrEnum):
@@ -49,6 +51,12 @@ class PointCloud:
     def __len__(self) -> int:
         return int(self.xyz.shape[0])
 
+    def write_ply(self, path: str | os.PathLike) -> None:
+        """Binary PLY (what the clients upload for in-memory arrays, without importing the readers)."""
+        from graphwrit3r.model.io.ply_write import write_point_cloud_ply
+
+        write_point_cloud_ply(path, self)
+
 
 @dataclass
 class GaussianSplat:
@@ -70,5 +78,23 @@ class GaussianSplat:
     def __len__(self) -> int:
         return int(self.xyz.shape[0])
 
+    def write_ply(self, path: str | os.PathLike) -> None:
+        """INRIA 3DGS binary PLY (what the clients upload for in-memory arrays)."""
+        from graphwrit3r.model.io.ply_write import write_gaussians_ply
+
+        write_gaussians_ply(path, self)
+
 
 Scan = PointCloud | GaussianSplat
+
+
+def scan_input(scan: Scan, unread_format: str = "array") -> ScanInput:
+    """The graph's record of one input, from its reader report (or its size when it was never read)."""
+    report = scan.report
+    return ScanInput(
+        modality=scan.modality.value,
+        format=report.format if report else unread_format,
+        count=report.count if report else len(scan),
+        kept=report.kept if report else len(scan),
+        dropped=dict(report.dropped) if report else {},
+    )

@@ -47,6 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from graphwrit3r.model.geometry.box import Box, footprint_gap
 from graphwrit3r.model.grounding.predicates import (
     EMBED_MIN,
     FLOOR_TOL,
@@ -55,7 +56,6 @@ from graphwrit3r.model.grounding.predicates import (
     WALL_CONTACT,
     covered_by,
     is_bigger,
-    is_close_by,
     is_higher,
     is_in_front,
     is_upright,
@@ -67,13 +67,12 @@ from graphwrit3r.model.grounding.predicates import (
 from graphwrit3r.schemas.vocab import predicates_3dssg
 
 from .config import SynthConfig
-from .geometry import Box, footprint_gap
 from .parts import Kind
 from .world import WorldObject
 
 __all__ = [
     "EMBED_MIN", "FLOOR_TOL", "LYING_RATIO", "REST_TOL", "WALL_CONTACT", "Edge", "covered_by", "is_bigger",
-    "is_close_by", "is_in_front", "is_upright", "rests_on", "scene_relationships", "support_predicate",
+    "is_in_front", "is_upright", "rests_on", "scene_relationships", "support_predicate",
     "wall_predicate",
 ]
 

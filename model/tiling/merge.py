@@ -9,7 +9,7 @@ Why each step:
   its opening, so both sides decode them);
 * **fusion**: objects that lie on no footprint (walls, doors in them) or in the overlap of two
   tiles are decoded by both sides; same-label boxes overlapping by more than ``merge_iou`` are
-  one object, fused by the writer's own rules (:class:`~graphwrit3r.model.duplicates.DuplicateMerger`:
+  one object, fused by the writer's own rules (:class:`~graphwrit3r.model.generation.merging.DuplicateMerger`:
   the first kept, the repeat's relationships moved to it), with each region's own objects first;
 * **ids**: 0..n-1 over the merged graph, so they are unique across regions;
 * **relationships across regions**: no region saw both ends, so a geometric pass over pairs
@@ -27,8 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from graphwrit3r.model.duplicates import DuplicateMerger
-from graphwrit3r.model.grounding.geometry import Box
+from graphwrit3r.model.generation.merging import DuplicateMerger
+from graphwrit3r.model.geometry.box import Box
 from graphwrit3r.model.grounding.predicates import FLOOR_TOL, is_close_by, wall_predicate
 from graphwrit3r.schemas.graph import Relationship, Room, SceneGraph, SceneObject
 

@@ -20,10 +20,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from graphwrit3r.model.alignment import YawAlignment, scan_alignment
-from graphwrit3r.model.decoding import DecodeEvent
+from graphwrit3r.model.generation.decoding import DecodeEvent
 from graphwrit3r.model.io.types import GaussianSplat, PointCloud, ScanFormatError
 from graphwrit3r.model.preprocess.gravity import scan_gravity
+from graphwrit3r.model.preprocess.wall_alignment import WallAlignment, scan_wall_alignment
 from graphwrit3r.schemas.graph import Frame, GraphWarning, SceneGraph
 from graphwrit3r.schemas.options import GenerateOptions, Partition, UpAxis
 
@@ -100,7 +100,7 @@ def stream_partitioned(
     gravity = scan_gravity(request.get("point_cloud"), request.get("gaussians"), options.up_axis, seed=options.seed or 0)
     scans = [None if s is None else (gravity.point_cloud(s) if isinstance(s, PointCloud) else gravity.gaussians(s))
              for s in (request.get("point_cloud"), request.get("gaussians"))]
-    alignment = scan_alignment(scans[0], scans[1], seed=options.seed or 0) if options.align_walls else YawAlignment()
+    alignment = scan_wall_alignment(scans[0], scans[1], seed=options.seed or 0) if options.align_walls else WallAlignment()
     scans = [None if s is None else (alignment.point_cloud(s) if isinstance(s, PointCloud) else alignment.gaussians(s))
              for s in scans]
     present = [s.xyz for s in scans if s is not None and len(s)]
@@ -184,7 +184,7 @@ def _crops(scan: PointCloud | GaussianSplat | None, partition, margin: float) ->
     return out
 
 
-def _turned(alignment: YawAlignment, polygon: Sequence[tuple[float, float]]) -> list[tuple[float, float]]:
+def _turned(alignment: WallAlignment, polygon: Sequence[tuple[float, float]]) -> list[tuple[float, float]]:
     xy = np.asarray(polygon, np.float64)
     back = alignment.to_input(np.c_[xy, np.zeros(len(xy))])
     return [(round(float(x), 4), round(float(y), 4)) for x, y in back[:, :2]]

@@ -134,11 +134,11 @@ def test_should_stop_cancels(tiny_writer):
 
 def test_turned_scan_is_decoded_aligned_and_returned_in_its_own_frame(tiny_writer):
     """With ``align_walls`` the model reads the scan turned onto its walls, and every box is turned back."""
-    from graphwrit3r.model.alignment import scan_alignment
+    from graphwrit3r.model.preprocess.wall_alignment import scan_wall_alignment
     from graphwrit3r.model.synth import SynthConfig, generate_scene, scene_seed
 
     cloud = generate_scene(scene_seed("test", 4), SynthConfig(make_gaussians=False, min_points=3000, max_points=4000)).point_cloud
-    alignment = scan_alignment(cloud, None)
+    alignment = scan_wall_alignment(cloud, None)
     assert abs(alignment.angle) > 0.5, "test room 4 is turned by about 40 degrees"
     limits = {"temperature": 1.0, "seed": 0, "max_objects": 4, "max_relationships": 2, "max_new_tokens": 300, "merge_iou": None}
     events, data = _final(tiny_writer, point_cloud=cloud, options=GenerateOptions(min_evidence=None, **limits))
@@ -218,7 +218,7 @@ def test_the_model_writes_only_its_trained_words_unless_asked_for_open_text(tiny
 def test_relationship_ids_survive_merging_in_either_pass(tiny_writer, monkeypatch):
     """A scripted decoder writes a chair twice: edges end on the kept chair, in both relation passes."""
     import graphwrit3r.model.graph_writer as graph_writer
-    from graphwrit3r.model.decoding import DecodeResult
+    from graphwrit3r.model.generation.decoding import DecodeResult
     from graphwrit3r.schemas import BinnedObject, BinnedRelationship
 
     chair = BinnedObject(id=0, label="chair", center=(100, 100, 20), size=(20, 20, 36), yaw=0)

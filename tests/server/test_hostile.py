@@ -20,7 +20,8 @@ from pathlib import Path
 import orjson
 import pytest
 
-from graphwrit3r.model.testing import make_random_checkpoint
+from graphwrit3r.clients.local_server import LocalServer
+from graphwrit3r.model.checkpoint.factory import make_random_checkpoint
 from graphwrit3r.server.hostile_files import (
     multipart_head,
     ply_ascii_cloud,
@@ -30,7 +31,6 @@ from graphwrit3r.server.hostile_files import (
     spz_v4_overclaim,
 )
 from graphwrit3r.server.model_protocol import server_read_limits
-from graphwrit3r.server.testing import ServerProcess, start_server
 
 MIB = 1 << 20
 UPLOAD_LIMIT = 4 * MIB
@@ -52,7 +52,7 @@ def hostile(tmp_path_factory: pytest.TempPathFactory):
     env = {"GRAPHWRIT3R_MAX_UPLOAD_BYTES": str(UPLOAD_LIMIT), "GRAPHWRIT3R_MAX_CONCURRENT_READS": str(READ_SLOTS),
            "GRAPHWRIT3R_MAX_QUEUE": "64", "GRAPHWRIT3R_BODY_TIMEOUT_S": str(BODY_TIMEOUT_S),
            "GRAPHWRIT3R_MAX_BATCH": "4", "GRAPHWRIT3R_SHUTDOWN_GRACE_S": "20"}
-    proc = start_server(checkpoint, tmp_path_factory.mktemp("hostile"), env)
+    proc = LocalServer(checkpoint, data_dir=tmp_path_factory.mktemp("hostile"), env=env).start()
     yield proc
     proc.stop()
     log = proc.log()
@@ -84,7 +84,7 @@ def _status_kib(pid: int, key: str) -> int:
 class PeakRss:
     """Growth of the server's peak RSS (VmHWM) over a block, from its RSS when the block starts."""
 
-    def __init__(self, server: ServerProcess) -> None:
+    def __init__(self, server: LocalServer) -> None:
         self.pid = server.process.pid
 
     def __enter__(self) -> PeakRss:
@@ -96,7 +96,7 @@ class PeakRss:
         self.growth = _status_kib(self.pid, "VmHWM") - self.start
 
 
-def _post(server: ServerProcess, field: str, path: Path, options: dict | None = None, **params):
+def _post(server: LocalServer, field: str, path: Path, options: dict | None = None, **params):
     files = {field: (path.name, path.read_bytes(), "application/octet-stream")}
     if options is not None:
         files["options"] = (None, orjson.dumps(options).decode(), "application/json")
@@ -117,7 +117,7 @@ def _cancel_leftover_jobs(hostile):
     STARTED.clear()
 
 
-def _healthy(server: ServerProcess) -> None:
+def _healthy(server: LocalServer) -> None:
     assert server.process.poll() is None, server.log()[-3000:]
     with server.client() as c:
         assert c.get("/healthz").status_code == 200
@@ -129,7 +129,7 @@ def _expect(response, status: int, code: str) -> None:
     assert response.json()["error"]["code"] == code, response.text
 
 
-def _wait_status(server: ServerProcess, job_id: str, wanted: set[str], timeout: float = 120.0) -> float:
+def _wait_status(server: LocalServer, job_id: str, wanted: set[str], timeout: float = 120.0) -> float:
     """Seconds until the job reaches one of ``wanted`` (one keep-alive connection, a poll every 20 ms)."""
     started = time.monotonic()
     with server.client() as c:
@@ -140,7 +140,7 @@ def _wait_status(server: ServerProcess, job_id: str, wanted: set[str], timeout: 
     raise AssertionError(f"job {job_id} never reached {wanted}")
 
 
-def _cancel(server: ServerProcess, job_id: str) -> tuple[float, float]:
+def _cancel(server: LocalServer, job_id: str) -> tuple[float, float]:
     """(seconds the DELETE took, seconds from its answer until the job is cancelled)."""
     started = time.monotonic()
     with server.client() as c:
@@ -210,7 +210,7 @@ def test_options_and_cursors_past_their_limits_are_422(hostile, scans):
     _healthy(hostile)
 
 
-def _raw_upload_head(server: ServerProcess, declared: int) -> tuple[socket.socket, str]:
+def _raw_upload_head(server: LocalServer, declared: int) -> tuple[socket.socket, str]:
     boundary = "hostileboundary"
     host, port = server.url.removeprefix("http://").split(":")
     sock = socket.create_connection((host, int(port)), timeout=30)
@@ -220,11 +220,11 @@ def _raw_upload_head(server: ServerProcess, declared: int) -> tuple[socket.socke
     return sock, boundary
 
 
-def _leftover_uploads(server: ServerProcess) -> list[Path]:
-    return [p for p in (server.data_dir / "uploads").iterdir() if p.is_file()]
+def _leftover_uploads(server: LocalServer) -> list[Path]:
+    return [p for p in (server.serve_dir / "uploads").iterdir() if p.is_file()]
 
 
-def _metric(server: ServerProcess, needle: str) -> float:
+def _metric(server: LocalServer, needle: str) -> float:
     with server.client() as c:
         text = c.get("/metrics").text
     return sum(float(line.rsplit(" ", 1)[1]) for line in text.splitlines() if needle in line and line[0] != "#")

@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import pytest
 
+from graphwrit3r.clients.local_server import ThreadedServer
 from graphwrit3r.schemas.api import JobStatus
 from graphwrit3r.server.app import create_app
 from graphwrit3r.server.settings import ServerSettings
 from graphwrit3r.server.storage import open_storage
-from graphwrit3r.server.testing import ThreadedServer
 
 
 @pytest.fixture(params=["sqlite", "postgres"])

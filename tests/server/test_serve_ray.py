@@ -25,8 +25,8 @@ def cluster(checkpoint, tmp_path_factory):
     """Ray (2 CPUs, a 200 MB object store), Serve on a free port, the app with two model replicas."""
     from ray import serve
 
+    from graphwrit3r.clients.local_server import free_port
     from graphwrit3r.server.serve_ray import build_app
-    from graphwrit3r.server.testing import free_port
 
     os.environ.setdefault("RAY_SERVE_PROXY_READY_CHECK_TIMEOUT_S", "120")  # slow starts on loaded machines
     data_dir = tmp_path_factory.mktemp("ray-data")
