@@ -273,7 +273,7 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     writer = load_writer(args.model)
     writer.warmup()
-    scenes = sample_rooms(max(args.scenes, 8))
+    scenes = sample_rooms(args.scenes if args.loops_only else max(args.scenes, 8))
     options = GenerateOptions(max_new_tokens=2048)
     runs = [constrained_run(writer, s, options) for s in scenes[: args.scenes]]
     tokens = np.array([r["tokens"] for r in runs])

@@ -29,8 +29,15 @@ def _row_arrays(scan: PointCloud | GaussianSplat) -> dict[str, np.ndarray]:
 
 
 def _all_finite(values: np.ndarray) -> bool:
-    """min/max propagate NaN and expose ±Inf: two reductions, no temporary mask."""
-    return values.size == 0 or bool(np.isfinite(values.min()) and np.isfinite(values.max()))
+    """True when every value is finite, in one reduction and no temporary mask (a sum keeps NaN and ±Inf).
+
+    A sum of finite values that overflows answers False too; the caller's exact row mask then
+    finds nothing to drop, so the shortcut never drops a row by itself.
+    """
+    if values.size == 0:
+        return True
+    with np.errstate(over="ignore", invalid="ignore"):
+        return bool(np.isfinite(np.add.reduce(values, axis=None)))
 
 
 def _finite_rows(arrays: dict[str, np.ndarray]) -> np.ndarray | None:

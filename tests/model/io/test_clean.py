@@ -22,6 +22,15 @@ def test_non_finite_rows_dropped_and_counted(tmp_path, make_cloud):
     np.testing.assert_array_equal(back.xyz, cloud.xyz[keep])
 
 
+
+def test_huge_finite_coordinates_are_kept(make_cloud):
+    """Finite values whose sum overflows float32 fail the one-pass check; the exact mask keeps them all."""
+    cloud = make_cloud(50)
+    cloud.xyz[:, 0] = np.float32(3e38)
+    back = clean_scan(cloud, 1_000_000)
+    assert back.report.dropped == {} and back.report.kept == 50
+    np.testing.assert_array_equal(back.xyz, cloud.xyz)
+
 def test_splat_non_finite_attributes(tmp_path, make_splat):
     splat = make_splat(50)
     splat.scale[5, 0] = np.inf  # log(inf) = inf in the file, exp gives inf again
