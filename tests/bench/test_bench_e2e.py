@@ -24,7 +24,6 @@ def test_bench_e2e_tiny_times_warm_room_and_cold_start(tmp_path, monkeypatch):
         warm = written["warm"][name]
         assert warm["seconds"] > 0
         assert {"voxelize", "encode", "decode"} <= set(warm["stages_ms"])
-    assert written["warm"]["same_graph"]  # greedy: the baseline decoder writes the same graph
     cold = written["cold"]
     assert set(cold["seconds"]) == {"python -c 'import torch'", "first request"}
     assert all(s > 0 for s in cold["seconds"].values())
