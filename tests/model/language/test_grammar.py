@@ -12,19 +12,10 @@ from graphwrit3r.schemas import GenerateOptions, GivenObject
 from graphwrit3r.schemas.options import MAX_LABELS, MAX_OBJECTS, MAX_PREDICATES, MAX_RELATIONSHIPS
 
 from ..conftest import random_room
+from .conftest import accepts
 
 REL = '{"subject":%d,"predicate":"near","object":%d}'
 OBJ = '{"id":%d,"label":"chair","center":[1,2,3],"size":[4,5,6],"yaw":7}'
-
-
-@pytest.fixture(scope="module")
-def gtok(tiny_writer):
-    return tiny_writer.grammar_tokenizer
-
-
-def _accepts(gtok, grammar: str, text: str) -> bool:
-    matcher = gtok.matcher(grammar)
-    return bool(matcher.consume_tokens(gtok.hf.encode(text, add_special_tokens=False))) and matcher.is_accepting()
 
 
 def _rule_depth(grammar: str) -> int:
@@ -47,7 +38,7 @@ def test_relationships_grammar_allows_exactly_up_to_the_limit(gtok, limit):
     grammar = relationships_grammar(gtok.bins, [0, 1, 2, 5], limit)
     for count in range(limit + 2):
         text = ",".join(REL % (i % 3, (i + 1) % 3) for i in range(count)) + "]}"
-        assert _accepts(gtok, grammar, text) == (count <= limit), count
+        assert accepts(gtok, grammar, text) == (count <= limit), count
 
 
 @pytest.mark.parametrize("limit", [0, 1, 2, 3, 6, 11])
@@ -55,9 +46,9 @@ def test_objects_grammar_forces_ids_in_order_up_to_the_limit(gtok, limit):
     grammar = objects_grammar(gtok.bins, limit)
     for count in range(limit + 2):
         text = '{"objects":[' + ",".join(OBJ % i for i in range(count)) + '],"relationships":['
-        assert _accepts(gtok, grammar, text) == (count <= limit), count
+        assert accepts(gtok, grammar, text) == (count <= limit), count
     if limit >= 2:
-        assert not _accepts(gtok, grammar, '{"objects":[' + OBJ % 1 + '],"relationships":[')
+        assert not accepts(gtok, grammar, '{"objects":[' + OBJ % 1 + '],"relationships":[')
 
 
 @pytest.mark.parametrize("bins", ["tokens", "digits"])
@@ -67,7 +58,7 @@ def test_relationships_never_loop_and_name_only_known_ids(gtok, bins):
     grammar = relationships_grammar(vocabulary, ids, 4)
     for s in [*ids, 7]:
         for o in [*ids, 5]:
-            assert _accepts(gtok, grammar, REL % (s, o) + "]}") == (s != o and s in ids and o in ids), (s, o)
+            assert accepts(gtok, grammar, REL % (s, o) + "]}") == (s != o and s in ids and o in ids), (s, o)
 
 
 def test_grammar_depth_and_size_stay_small_at_the_limits(gtok):
@@ -86,7 +77,7 @@ def test_grammar_depth_and_size_stay_small_at_the_limits(gtok):
 def test_long_relationship_lists_are_accepted_at_the_maximum(gtok):
     grammar = relationships_grammar(gtok.bins, list(range(MAX_OBJECTS)), MAX_RELATIONSHIPS)
     text = ",".join(REL % (i % MAX_OBJECTS, (i + 7) % MAX_OBJECTS) for i in range(600)) + "]}"
-    assert _accepts(gtok, grammar, text)
+    assert accepts(gtok, grammar, text)
 
 
 def _given(n: int) -> list[GivenObject]:

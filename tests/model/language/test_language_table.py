@@ -22,6 +22,8 @@ from graphwrit3r.schemas.decoder_language import (
     SlotKind,
 )
 
+from .conftest import accepts
+
 GRAPH = BinnedSceneGraph(
     objects=[BinnedObject(id=0, label="floor lamp", center=(1, 2, 3), size=(4, 5, 6), yaw=7),
              BinnedObject(id=1, label="desk", center=(10, 20, 30), size=(40, 50, 60), yaw=1279)],
@@ -36,16 +38,6 @@ CHANGED = replace(
                   Slot("size", "size", SlotKind.BINS), Slot("center", "center", SlotKind.BINS),
                   Slot("yaw", "yaw", SlotKind.BIN)),
 )
-
-
-@pytest.fixture(scope="module")
-def gtok(tiny_writer):
-    return tiny_writer.grammar_tokenizer
-
-
-def _accepts(gtok, grammar: str, text: str) -> bool:
-    matcher = gtok.matcher(grammar)
-    return bool(matcher.consume_tokens(gtok.hf.encode(text, add_special_tokens=False))) and matcher.is_accepting()
 
 
 def _split(text: str, language: Language) -> tuple[str, str]:
@@ -75,8 +67,8 @@ def test_writer_grammar_regex_and_parser_agree_on_one_table(gtok, language):
     text = codec.binned_to_text(GRAPH, language)
     assert json.loads(text)[language.objects_key][0][language.object_slots[1].key] == GRAPH.objects[0].label
     objects_part, relationships_part = _split(text, language)
-    assert _accepts(gtok, objects_grammar(gtok.bins, 2, language=language), objects_part)
-    assert _accepts(gtok, relationships_grammar(gtok.bins, [0, 1], 1, language=language), relationships_part)
+    assert accepts(gtok, objects_grammar(gtok.bins, 2, language=language), objects_part)
+    assert accepts(gtok, relationships_grammar(gtok.bins, [0, 1], 1, language=language), relationships_part)
     objects = [codec.parse_object(m, language) for m in codec.object_pattern(language).finditer(text)]
     relationships = [codec.parse_relationship(m, language) for m in codec.relationship_pattern(language).finditer(text)]
     assert objects == GRAPH.objects and relationships == GRAPH.relationships
@@ -87,8 +79,8 @@ def test_a_changed_table_changes_every_spelling(gtok):
     assert '"name":"desk"' in new_text and '"label"' not in new_text and '"edges":[' in new_text
     assert new_text.index('"size"') < new_text.index('"center"')
     # the default spelling is rejected by the changed grammar and regexes, and the other way round
-    assert not _accepts(gtok, objects_grammar(gtok.bins, 2, language=CHANGED), _split(old_text, LANGUAGE)[0])
-    assert not _accepts(gtok, objects_grammar(gtok.bins, 2), _split(new_text, CHANGED)[0])
+    assert not accepts(gtok, objects_grammar(gtok.bins, 2, language=CHANGED), _split(old_text, LANGUAGE)[0])
+    assert not accepts(gtok, objects_grammar(gtok.bins, 2), _split(new_text, CHANGED)[0])
     assert codec.object_pattern(CHANGED).search(old_text) is None
     assert codec.object_pattern().search(new_text) is None
     pieces = CHANGED.token_pieces()
