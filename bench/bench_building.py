@@ -8,7 +8,7 @@ then time ``GraphWriter.generate(partition="rooms")`` and read the process's pea
 the decode (``/proc/self/clear_refs`` resets the high-water mark after generating). The baseline is
 the one-room case measured in the same run; the table prints each case's ratio to it and the
 cost per added room. By default the writer is the tiny random checkpoint with a fixed token budget
-(``model/testing.py``), so the numbers measure the partition, cropping, voxelizing and encoding
+(``model/checkpoint/factory.py``), so the numbers measure the partition, cropping, voxelizing and encoding
 that grow with the floor; ``--model`` runs a real checkpoint.
 
 ``--big-points`` adds one scan of that many points (the 8-room apartment's samples repeated with
