@@ -60,31 +60,29 @@ def run(args: argparse.Namespace) -> int:
         return report("synth", "output_unwritable", f"cannot create {out}: {exc}", EXIT_BAD_INPUT)
     config = SynthConfig.preset(args.preset or ("v3" if args.layout == "apartment" else "v2"))
     if args.layout == "apartment":
-        return _run_apartments(args, out, config)
+        if args.rooms is not None and not MIN_ROOMS <= args.rooms <= MAX_ROOMS:
+            return report("synth", "invalid_argument", f"--rooms must be in {MIN_ROOMS}..{MAX_ROOMS}", EXIT_USAGE)
+        make, describe = (lambda seed: generate_apartment(seed, args.rooms, config)), _describe_apartment
+    else:
+        make, describe = (lambda seed: generate_scene(seed, config)), _describe_scene
     for index in range(args.start, args.start + args.count):
-        scene = generate_scene(scene_seed(args.split, index), config)
+        scene = make(scene_seed(args.split, index))
         try:
             write_scene(scene, out)
         except OSError as exc:
             return report("synth", "output_unwritable", f"cannot write {scene.name}: {exc}", EXIT_FAILED)
         if not args.quiet:
-            print(f"{scene.name}: {len(scene.graph.objects)} objects, {len(scene.graph.relationships)} relationships, "
-                  f"{len(scene.point_cloud or ())} points, {len(scene.gaussians or ())} splats")
+            print(describe(scene))
     return 0
 
 
-def _run_apartments(args: argparse.Namespace, out: Path, config: SynthConfig) -> int:
+def _describe_scene(scene: SyntheticScene) -> str:
+    return (f"{scene.name}: {len(scene.graph.objects)} objects, {len(scene.graph.relationships)} relationships, "
+            f"{len(scene.point_cloud or ())} points, {len(scene.gaussians or ())} splats")
+
+
+def _describe_apartment(apartment: SyntheticApartment) -> str:
     """Apartments share the scenes' file layout; the graph also holds the ground-truth ``rooms`` layer."""
-    if args.rooms is not None and not MIN_ROOMS <= args.rooms <= MAX_ROOMS:
-        return report("synth", "invalid_argument", f"--rooms must be in {MIN_ROOMS}..{MAX_ROOMS}", EXIT_USAGE)
-    for index in range(args.start, args.start + args.count):
-        apartment = generate_apartment(scene_seed(args.split, index), args.rooms, config)
-        try:
-            write_scene(apartment, out)
-        except OSError as exc:
-            return report("synth", "output_unwritable", f"cannot write {apartment.name}: {exc}", EXIT_FAILED)
-        if not args.quiet:
-            print(f"{apartment.name}: {len(apartment.graph.rooms)} rooms ({apartment.area_m2:.0f} m2), "
-                  f"{len(apartment.graph.objects)} objects, {len(apartment.point_cloud or ())} points, "
-                  f"{len(apartment.gaussians or ())} splats")
-    return 0
+    return (f"{apartment.name}: {len(apartment.graph.rooms)} rooms ({apartment.area_m2:.0f} m2), "
+            f"{len(apartment.graph.objects)} objects, {len(apartment.point_cloud or ())} points, "
+            f"{len(apartment.gaussians or ())} splats")

@@ -38,3 +38,17 @@ def test_synth_cli_writes_v3_scenes_with_their_version(tmp_path):
     graph = SceneGraph.model_validate(json.loads((tmp_path / "synth-test-000000.graph.json").read_text()))
     assert graph.model.version == "3"
     assert graph == generate_scene(scene_seed("test", 0), SynthConfig.preset("v3")).graph
+
+
+def test_synth_cli_writes_apartments_with_their_rooms(tmp_path, capsys):
+    from graphwrit3r.model.synth.apartment import generate_apartment
+
+    assert main(["synth", "--split", "test", "--count", "1", "--layout", "apartment", "--rooms", "2",
+                 "--out", str(tmp_path)]) == 0
+    assert "rooms (" in capsys.readouterr().out
+    graph = SceneGraph.model_validate(json.loads((tmp_path / "apartment-test-000000.graph.json").read_text()))
+    assert graph == generate_apartment(scene_seed("test", 0), 2, SynthConfig.preset("v3")).graph
+    assert len(graph.rooms) >= 2 and (tmp_path / "apartment-test-000000.ply").exists()
+    assert main(["synth", "--split", "test", "--count", "1", "--layout", "apartment", "--rooms", "9",
+                 "--out", str(tmp_path)]) == 2
+    assert "--rooms" in capsys.readouterr().err
