@@ -2,20 +2,11 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
-from pathlib import Path
-
-BENCH = Path(__file__).resolve().parents[2] / "bench"
 
 
-def test_bench_e2e_tiny_times_warm_room_and_cold_start(tmp_path, monkeypatch):
-    monkeypatch.syspath_prepend(str(BENCH))
-    spec = importlib.util.spec_from_file_location("bench_e2e", BENCH / "bench_e2e.py")
-    module = importlib.util.module_from_spec(spec)
-    monkeypatch.setitem(sys.modules, "bench_e2e", module)
-    spec.loader.exec_module(module)
+def test_bench_e2e_tiny_times_warm_room_and_cold_start(tmp_path, load_bench):
+    module = load_bench("bench_e2e")
     report = module.main(["--tiny", "--points", "3000", "--rounds", "1", "--cold-rounds", "1",
                           "--max-new-tokens", "64", "--out", str(tmp_path)])
     written = json.loads((tmp_path / "bench_e2e.json").read_text())

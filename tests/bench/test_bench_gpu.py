@@ -2,20 +2,11 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
-from pathlib import Path
-
-BENCH = Path(__file__).resolve().parents[2] / "bench"
 
 
-def test_bench_gpu_tiny_runs_every_stage(tmp_path, monkeypatch):
-    monkeypatch.syspath_prepend(str(BENCH))
-    spec = importlib.util.spec_from_file_location("bench_gpu", BENCH / "bench_gpu.py")
-    module = importlib.util.module_from_spec(spec)
-    monkeypatch.setitem(sys.modules, "bench_gpu", module)
-    spec.loader.exec_module(module)
+def test_bench_gpu_tiny_runs_every_stage(tmp_path, load_bench):
+    module = load_bench("bench_gpu")
     report = module.main(["--tiny", "--voxels", "300", "--tokens", "16", "--batches", "1,2", "--batch-tokens", "16",
                           "--out", str(tmp_path)])
     written = json.loads((tmp_path / "bench_gpu.json").read_text())
