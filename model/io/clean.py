@@ -55,6 +55,11 @@ def _with_rows(scan, arrays: dict[str, np.ndarray]):
     return dataclasses.replace(scan, **arrays)
 
 
+def take_rows(scan: PointCloud | GaussianSplat, keep: np.ndarray) -> PointCloud | GaussianSplat:
+    """The rows of ``scan`` that ``keep`` selects (a mask or indices), every per-row array cut alike."""
+    return _with_rows(scan, {k: v[keep] for k, v in _row_arrays(scan).items()})
+
+
 def drop_non_finite(scan: PointCloud | GaussianSplat) -> PointCloud | GaussianSplat:
     """Remove rows with NaN/Inf in any attribute; count them in ``dropped["non_finite"]``."""
     arrays = _row_arrays(scan)
@@ -63,7 +68,7 @@ def drop_non_finite(scan: PointCloud | GaussianSplat) -> PointCloud | GaussianSp
         return scan
     n_bad = int(keep.size - np.count_nonzero(keep))
     if n_bad:
-        scan = _with_rows(scan, {k: v[keep] for k, v in arrays.items()})
+        scan = take_rows(scan, keep)
         scan.report.dropped["non_finite"] = scan.report.dropped.get("non_finite", 0) + n_bad
     return scan
 
@@ -127,7 +132,7 @@ def downsample(scan: PointCloud | GaussianSplat, max_points: int) -> PointCloud 
         first = np.ones(n, bool)
         first[1:] = keys[order][1:] != keys[order][:-1]
         keep = np.sort(order[first])
-        out = _with_rows(scan, {k: v[keep] for k, v in _row_arrays(scan).items()})
+        out = take_rows(scan, keep)
     out.report.dropped["downsampled"] = out.report.dropped.get("downsampled", 0) + n - len(out)
     out.report.notes.append(f"voxel-downsampled from {n} to {len(out)} at cell size {cell:.4g} m")
     return out

@@ -15,6 +15,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from graphwrit3r.model.io.clean import take_rows
 from graphwrit3r.model.io.types import GaussianSplat, PointCloud
 from graphwrit3r.schemas.graph import Relationship, Room, SceneGraph, SceneObject
 
@@ -179,14 +180,13 @@ def _assemble(seed, scenes, offsets, sides, corridor, rows_end, cfg: SynthConfig
         if scene.point_cloud is not None:
             xyz = scene.point_cloud.xyz + shift3
             keep = ~_in_opening(xyz, door, wall_y, floor_top)
-            clouds.append(replace(scene.point_cloud, xyz=xyz[keep], rgb=scene.point_cloud.rgb[keep],
-                                  normals=None if scene.point_cloud.normals is None else scene.point_cloud.normals[keep]))
+            clouds.append(take_rows(replace(scene.point_cloud, xyz=xyz), keep))
             cloud_rooms.append(np.full(int(keep.sum()), k, np.int32))
         if scene.gaussians is not None:
             g = scene.gaussians
             xyz = g.xyz + shift3
             keep = ~_in_opening(xyz, door, wall_y, floor_top)
-            splat_parts.append(GaussianSplat(xyz=xyz[keep], rgb=g.rgb[keep], opacity=g.opacity[keep], scale=g.scale[keep], quat=g.quat[keep]))
+            splat_parts.append(take_rows(replace(g, xyz=xyz, report=None), keep))
     corridor_xyz, corridor_objects = _corridor_samples(corridor, rows_end, cfg, cfg.floor_thickness, rng)
     base = len(objects)
     objects += [o.model_copy(update={"id": base + i}) for i, o in enumerate(corridor_objects)]

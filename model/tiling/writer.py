@@ -21,6 +21,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from graphwrit3r.model.generation.decoding import DecodeEvent
+from graphwrit3r.model.io.clean import take_rows
 from graphwrit3r.model.io.types import GaussianSplat, PointCloud, ScanFormatError
 from graphwrit3r.model.preprocess.gravity import scan_gravity
 from graphwrit3r.model.preprocess.wall_alignment import WallAlignment, scan_wall_alignment
@@ -171,17 +172,8 @@ def stream_partitioned(
 def _crops(scan: PointCloud | GaussianSplat | None, partition, margin: float) -> list:
     if scan is None:
         return [None] * len(partition.regions)
-    out = []
-    for mask in partition.crop_masks(scan.xyz, margin):
-        if not mask.any():
-            out.append(None)
-        elif isinstance(scan, PointCloud):
-            out.append(PointCloud(xyz=scan.xyz[mask], rgb=scan.rgb[mask],
-                                  normals=None if scan.normals is None else scan.normals[mask], has_color=scan.has_color))
-        else:
-            out.append(GaussianSplat(xyz=scan.xyz[mask], rgb=scan.rgb[mask], opacity=scan.opacity[mask],
-                                     scale=scan.scale[mask], quat=scan.quat[mask]))
-    return out
+    unreported = replace(scan, report=None)  # the upload's read report belongs to the whole scan
+    return [take_rows(unreported, mask) if mask.any() else None for mask in partition.crop_masks(scan.xyz, margin)]
 
 
 def _turned(alignment: WallAlignment, polygon: Sequence[tuple[float, float]]) -> list[tuple[float, float]]:
