@@ -31,9 +31,8 @@ from graphwrit3r.model.language.grammar import BinVocabulary
 from graphwrit3r.model.language.prompt import PromptBuilder
 from graphwrit3r.model.language.tokenizer import bin_token_ids
 from graphwrit3r.model.network import GraphWriterModel
-from graphwrit3r.model.preprocess.gravity import scan_gravity
 from graphwrit3r.model.preprocess.scene import PreparedScene, prepare_scene
-from graphwrit3r.model.preprocess.wall_alignment import WallAlignment, scan_wall_alignment
+from graphwrit3r.model.preprocess.upright import upright_scans
 from graphwrit3r.model.tiling.writer import TilingLimits, stream_partitioned, wants_partition
 from graphwrit3r.schemas import (
     BinnedObject,
@@ -109,23 +108,19 @@ class GraphWriter:
         align_walls: bool = True,
         up_axis: UpAxis = UpAxis.Z,
     ) -> PreparedScene:
-        """Voxelize the scans, first turned so gravity points along -z (``model/preprocess/gravity.py``)
-        and their walls run along x and y (``model/preprocess/wall_alignment.py``)."""
-        gravity = scan_gravity(point_cloud, gaussians, up_axis, seed=seed)
-        point_cloud = None if point_cloud is None else gravity.point_cloud(point_cloud)
-        gaussians = None if gaussians is None else gravity.gaussians(gaussians)
-        alignment = scan_wall_alignment(point_cloud, gaussians, seed=seed) if align_walls else WallAlignment()
+        """Voxelize the scans, first turned upright and onto their walls (``model/preprocess/upright.py``)."""
+        upright = upright_scans(point_cloud, gaussians, up_axis, align_walls, seed=seed)
         scene = prepare_scene(
-            None if point_cloud is None else alignment.point_cloud(point_cloud),
-            None if gaussians is None else alignment.gaussians(gaussians),
+            upright.point_cloud,
+            upright.gaussians,
             cell_size=self.config.cell_size,
             max_voxels=self.config.max_input_voxels,
             seed=seed,
             bin_margin=self.config.bin_origin_margin,
             framing=self.config.framing,
         )
-        scene.wall_alignment = alignment
-        scene.gravity = gravity
+        scene.wall_alignment = upright.wall_alignment
+        scene.gravity = upright.gravity
         return scene
 
     def stream_batch(

@@ -23,8 +23,8 @@ import numpy as np
 from graphwrit3r.model.generation.decoding import DecodeEvent
 from graphwrit3r.model.io.clean import take_rows
 from graphwrit3r.model.io.types import GaussianSplat, PointCloud, ScanFormatError
-from graphwrit3r.model.preprocess.gravity import scan_gravity
-from graphwrit3r.model.preprocess.wall_alignment import WallAlignment, scan_wall_alignment
+from graphwrit3r.model.preprocess.upright import upright_scans
+from graphwrit3r.model.preprocess.wall_alignment import WallAlignment
 from graphwrit3r.schemas.graph import Frame, GraphWarning, SceneGraph
 from graphwrit3r.schemas.options import GenerateOptions, Partition, UpAxis
 
@@ -98,12 +98,10 @@ def stream_partitioned(
     started = time.perf_counter()
     yield DecodeEvent("stage", {"stage": "partition"}, scene)
     check_floor_area(request.get("point_cloud"), request.get("gaussians"), options, limits)
-    gravity = scan_gravity(request.get("point_cloud"), request.get("gaussians"), options.up_axis, seed=options.seed or 0)
-    scans = [None if s is None else (gravity.point_cloud(s) if isinstance(s, PointCloud) else gravity.gaussians(s))
-             for s in (request.get("point_cloud"), request.get("gaussians"))]
-    alignment = scan_wall_alignment(scans[0], scans[1], seed=options.seed or 0) if options.align_walls else WallAlignment()
-    scans = [None if s is None else (alignment.point_cloud(s) if isinstance(s, PointCloud) else alignment.gaussians(s))
-             for s in scans]
+    upright = upright_scans(request.get("point_cloud"), request.get("gaussians"), options.up_axis, options.align_walls,
+                            seed=options.seed or 0)
+    gravity, alignment = upright.gravity, upright.wall_alignment
+    scans = [upright.point_cloud, upright.gaussians]
     present = [s.xyz for s in scans if s is not None and len(s)]
     if not present:
         raise TilingError("empty_scan", "the scan holds no samples to partition")
