@@ -27,6 +27,22 @@ class Box:
     def from_object(cls, obj: SceneObject) -> Box:
         return cls(tuple(map(float, obj.center)), tuple(map(float, obj.size)), float(obj.yaw))
 
+    @classmethod
+    def tight(cls, points: np.ndarray, yaw: float, min_extent: float = 0.0) -> Box:
+        """The smallest box at ``yaw`` holding every row of ``points`` [N, 3], no extent under ``min_extent``.
+
+        The ``observed`` box convention (``schemas/box_convention.py``): what a scan saw of an object.
+        """
+        xyz = np.asarray(points, np.float64).reshape(-1, 3)
+        if not len(xyz):
+            raise ValueError("a tight box needs at least one point")
+        c, s = math.cos(yaw), math.sin(yaw)
+        local = np.stack([c * xyz[:, 0] + s * xyz[:, 1], -s * xyz[:, 0] + c * xyz[:, 1], xyz[:, 2]], axis=1)
+        lo, hi = local.min(axis=0), local.max(axis=0)
+        mid, size = (lo + hi) / 2, np.maximum(hi - lo, min_extent)
+        center = (c * mid[0] - s * mid[1], s * mid[0] + c * mid[1], mid[2])
+        return cls(tuple(map(float, center)), tuple(map(float, size)), float(yaw))
+
     @property
     def bottom(self) -> float:
         return self.center[2] - self.size[2] / 2

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
+from graphwrit3r.schemas.box_convention import BOX_CONVENTIONS
+
 MIN_MAX_OBJECTS = 9  # the largest shell: floor, ceiling, six walls, one door
 MAX_EXTENT_XY = 32.0  # the model's position bins span 0-32 m
 MAX_HOLES = 10_000
@@ -87,6 +89,8 @@ class SynthConfig:
     style_family: str = "train"  # "heldout": colours and constructions that "train" never draws (a style test)
     # scan imperfections (scan_artifacts.py): 0 keeps scans clean; 1 draws the training distribution
     scan_artifact_strength: float = 0.0
+    # what a ground-truth box measures (schemas/box_convention.py); "observed" is generator v4
+    box_convention: str = "construction"
 
     def __post_init__(self) -> None:
         for f in fields(self):  # JSON gives lists: store tuples so equal configs compare equal
@@ -146,10 +150,15 @@ class SynthConfig:
             raise SynthConfigError(f"room_types must be a non-empty list of {list(ROOM_TYPES)}")
         if self.style_family not in STYLE_FAMILIES:
             raise SynthConfigError(f"style_family must be one of {list(STYLE_FAMILIES)}")
+        if self.box_convention not in BOX_CONVENTIONS:
+            raise SynthConfigError(f"box_convention must be one of {list(BOX_CONVENTIONS)}")
 
     @property
     def generator_version(self) -> str:
-        """"3" once any v3 setting is on, else "2" (recorded in the graphs and the training provenance)."""
+        """"4" with observed boxes, "3" once any v3 setting is on, else "2" (recorded in the graphs and the
+        training provenance)."""
+        if self.box_convention == "observed":
+            return "4"
         v2 = SynthConfig.__dataclass_fields__
         return "3" if any(getattr(self, name) != v2[name].default for name in V3_FIELDS) else "2"
 
@@ -179,3 +188,6 @@ GENERATOR_PRESETS: dict[str, dict] = {
 }
 # the held-out style test: v3 rooms whose colours and constructions the v3 training stream never draws
 GENERATOR_PRESETS["v3-heldout"] = GENERATOR_PRESETS["v3"] | {"style_family": "heldout"}
+# v4: v3's rooms with boxes in the observed convention of real annotations (schemas/box_convention.py)
+GENERATOR_PRESETS["v4"] = GENERATOR_PRESETS["v3"] | {"box_convention": "observed"}
+GENERATOR_PRESETS["v4-heldout"] = GENERATOR_PRESETS["v4"] | {"style_family": "heldout"}

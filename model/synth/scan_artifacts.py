@@ -21,6 +21,8 @@ import numpy as np
 from graphwrit3r.model.io.types import GaussianSplat, PointCloud, ReadReport
 from graphwrit3r.schemas.graph import SceneGraph, SceneObject
 
+from .observed_boxes import observed_graph
+
 if TYPE_CHECKING:
     from .scene import SyntheticScene
 
@@ -377,6 +379,13 @@ def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                      w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2], axis=1)
 
 
+def scene_observed_graph(scene: SyntheticScene) -> SceneGraph:
+    """The graph of a scan without imperfections, its boxes measured on both modalities' samples."""
+    samples = [(m.xyz, ids) for m, ids in ((scene.point_cloud, scene.point_object_ids),
+                                           (scene.gaussians, scene.splat_object_ids)) if m is not None]
+    return observed_graph(scene.graph, samples)
+
+
 def _shifted_graph(graph: SceneGraph, offset: np.ndarray) -> SceneGraph:
     if not offset.any():
         return graph
@@ -386,10 +395,14 @@ def _shifted_graph(graph: SceneGraph, offset: np.ndarray) -> SceneGraph:
     return graph.model_copy(update={"objects": objects})
 
 
-def apply_artifacts(scene: SyntheticScene, artifacts: ScanArtifacts, rng: np.random.Generator) -> SyntheticScene:
-    """``scene`` with the imperfections of ``artifacts`` in both modalities (deterministic per ``rng``)."""
+def apply_artifacts(scene: SyntheticScene, artifacts: ScanArtifacts, rng: np.random.Generator,
+                    observed_boxes: bool = False) -> SyntheticScene:
+    """``scene`` with the imperfections of ``artifacts`` in both modalities (deterministic per ``rng``).
+
+    ``observed_boxes``: measure the graph's boxes on the imperfect scan, before the tilt (the
+    ``observed`` box convention, ``observed_boxes.py``)."""
     if artifacts.is_clean:
-        return scene
+        return replace(scene, graph=scene_observed_graph(scene)) if observed_boxes else scene
     shell = _shell(scene)
     walls = _object_ids(scene, "wall")
     unscanned = list(rng.choice(walls, size=min(artifacts.unscanned_walls, max(len(walls) - 2, 0)),
@@ -402,6 +415,7 @@ def apply_artifacts(scene: SyntheticScene, artifacts: ScanArtifacts, rng: np.ran
     tilt = math.radians(artifacts.tilt_degrees)
     offset = np.asarray(artifacts.offset, np.float64)
     out: list[_Rows | None] = []
+    seen: list[tuple[np.ndarray, np.ndarray]] = []
     for rows in _modalities(scene):
         if rows is None:
             out.append(None)
@@ -417,6 +431,7 @@ def apply_artifacts(scene: SyntheticScene, artifacts: ScanArtifacts, rng: np.ran
         rows = _strays(rows, artifacts.stray_fraction, shell, rng)
         rows = _outlier_clusters(rows, artifacts.outlier_clusters, shell, rng)
         rows = _under_floor(rows, artifacts.under_floor_points, shell, rng)
+        seen.append((rows.xyz, rows.ids))
         rows = _tilt(rows, tilt_axis, tilt, shell.centre)
         order = rng.permutation(len(rows.xyz))  # scans are not ordered by what was added
         rows = rows.take(order)
@@ -429,11 +444,12 @@ def apply_artifacts(scene: SyntheticScene, artifacts: ScanArtifacts, rng: np.ran
         xyz=splat_rows.xyz, rgb=splat_rows.rgb, opacity=splat_rows.opacity.astype(np.float32),
         scale=splat_rows.scale.astype(np.float32), quat=splat_rows.quat.astype(np.float32),
         report=_report(len(splat_rows.xyz)))
+    graph = observed_graph(scene.graph, seen) if observed_boxes else scene.graph
     return replace(
-        scene, graph=_shifted_graph(scene.graph, offset), point_cloud=cloud, gaussians=splats,
+        scene, graph=_shifted_graph(graph, offset), point_cloud=cloud, gaussians=splats,
         point_object_ids=np.zeros(0, np.int32) if cloud_rows is None else cloud_rows.ids.astype(np.int32),
         splat_object_ids=np.zeros(0, np.int32) if splat_rows is None else splat_rows.ids.astype(np.int32),
     )
 
 
-__all__ = ["ScanArtifacts", "apply_artifacts", "artifacts_from_dict", "random_artifacts"]
+__all__ = ["ScanArtifacts", "apply_artifacts", "artifacts_from_dict", "random_artifacts", "scene_observed_graph"]

@@ -26,16 +26,17 @@ from .ordering import canonical_order
 from .pointcloud import make_point_cloud, scan_density
 from .relations import scene_relationships
 from .room import draw_shape
-from .scan_artifacts import apply_artifacts, random_artifacts
+from .scan_artifacts import apply_artifacts, random_artifacts, scene_observed_graph
 from .splats import make_gaussians
 from .splits import scene_name, scene_seed
 from .surface import part_arrays, sample_surfaces
 from .world import WorldObject, clutter_to_world, room_frame, to_world, world_edges
 
 # 2: floaters hang near surfaces instead of filling the world-axis box. 3: v3 content (SynthConfig's
-# v3 fields, GENERATOR_PRESETS["v3"]); a scene records SynthConfig.generator_version, "2" by default
+# v3 fields, GENERATOR_PRESETS["v3"]). 4: boxes in the observed convention (schemas/box_convention.py);
+# a scene records SynthConfig.generator_version, "2" by default
 GENERATOR_VERSION = "2"
-GENERATOR_VERSIONS = ("2", "3")
+GENERATOR_VERSIONS = ("2", "3", "4")
 ARTIFACT_STREAM = 3  # scan imperfections draw from their own stream, so the clean scene stays the same
 _EPOCH = datetime(2026, 1, 1, tzinfo=UTC)  # fixed so graphs are byte-identical per seed
 
@@ -49,7 +50,7 @@ class SyntheticScene:
     graph: SceneGraph
     point_cloud: PointCloud | None  # None only when the config turns it off
     gaussians: GaussianSplat | None
-    objects: list[WorldObject]  # same order as graph.objects; true part boxes (before any scan artifact offset)
+    objects: list[WorldObject]  # same order as graph.objects; built part boxes (before any scan artifact offset)
     point_object_ids: np.ndarray  # [N] int32, object id of each point
     splat_object_ids: np.ndarray  # [M] int32, object id of each splat, -1 for floaters and clutter
     clutter: list[WorldObject] = field(default_factory=list)  # sampled (object id -1), not in the graph
@@ -112,9 +113,13 @@ def _generate(seed: int, name: str, cfg: SynthConfig) -> SyntheticScene:
     )
     scene = SyntheticScene(name, seed, graph, cloud, splats, objects, point_ids.astype(np.int32),
                            splat_ids.astype(np.int32), clutter, layout.room_type)
+    observed = cfg.box_convention == "observed"
     if cfg.scan_artifact_strength > 0:
         artifact_rng = np.random.default_rng([seed, ARTIFACT_STREAM])
-        scene = apply_artifacts(scene, random_artifacts(artifact_rng, cfg.scan_artifact_strength), artifact_rng)
+        scene = apply_artifacts(scene, random_artifacts(artifact_rng, cfg.scan_artifact_strength), artifact_rng,
+                                observed_boxes=observed)
+    elif observed:
+        scene = replace(scene, graph=scene_observed_graph(scene))
     return scene
 
 
