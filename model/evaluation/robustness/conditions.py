@@ -117,7 +117,9 @@ def scan_artifact(**strength) -> Perturb:
             from graphwrit3r.model.synth.scan_artifacts import ScanArtifacts, apply_artifacts
         except ImportError as exc:
             raise ConditionUnavailable("graphwrit3r.model.synth.scan_artifacts is not in this checkout") from exc
-        return apply_artifacts(scene, ScanArtifacts(**strength), np.random.default_rng(seed))
+        # observed boxes (generator v4) are measured again on the imperfect scan, as the generator does
+        observed = {"observed_boxes": True} if getattr(config, "box_convention", "") == "observed" else {}
+        return apply_artifacts(scene, ScanArtifacts(**strength), np.random.default_rng(seed), **observed)
 
     return perturb
 

@@ -86,3 +86,13 @@ def test_condition_names_are_unique_and_clean_comes_first():
     assert names[0] == "clean" and len(set(names)) == len(names)
     with pytest.raises(KeyError):
         condition_named("nope")
+
+
+def test_scan_artifact_conditions_measure_observed_boxes_again():
+    config = SynthConfig.preset("v4", min_points=4_000, max_points=6_000, min_splats=4_000, max_splats=6_000)
+    room = generate_scene(SEED, config)
+    corridor = condition_named("corridor").perturb(room, SEED, config)
+    doors = [(a, b) for a, b in zip(room.graph.objects, corridor.graph.objects, strict=True) if a.label == "door"]
+    assert doors and any(a.size != b.size for a, b in doors)  # the opened leaf is part of the door's box
+    strays = condition_named("strays").perturb(room, SEED, config)
+    assert strays.graph.objects == room.graph.objects  # unlabelled strays change no box
