@@ -25,7 +25,6 @@ from __future__ import annotations
 import argparse
 import json
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -34,10 +33,14 @@ from scipy.optimize import linear_sum_assignment
 from graphwrit3r.model.geometry.box import Box
 from graphwrit3r.model.geometry.iou import iou_matrix
 from graphwrit3r.model.grounding.scene import SceneGrounding
-from graphwrit3r.model.io.types import PointCloud
+from graphwrit3r.model.io.read import read_gaussians
+from graphwrit3r.model.io.types import GaussianSplat, PointCloud
 from graphwrit3r.model.synth import SynthConfig, generate_scene, scene_seed
+from graphwrit3r.model.synth.nonroom import outdoor_blob, paved_yard, single_object
 from graphwrit3r.schemas import GenerateOptions, SceneGraph
+from graphwrit3r.schemas.options import DEFAULT_MIN_EVIDENCE
 
+NON_ROOM_BARS = (None, 0.5, 0.6, 0.7, 0.8, 0.9)
 THRESHOLDS = (0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4)
 BINS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0001)
 IOU = 0.25
@@ -57,48 +60,28 @@ def true_positives(pred: SceneGraph, gt: SceneGraph, same_label: bool = True) ->
     return flags
 
 
-def outdoor_blob(seed: int) -> PointCloud:
-    """Uneven ground (10 m x 10 m) with bushes and a rock: no floor plane, no walls."""
-    rng = np.random.default_rng(seed)
-    n = 40_000
-    xy = rng.random((n, 2)) * 10.0
-    z = 0.25 * np.sin(xy[:, 0] * 0.9) * np.cos(xy[:, 1] * 0.7) + 0.1 * rng.standard_normal(n) + 0.03 * xy[:, 0]
-    parts = [np.c_[xy, z]]
-    for _ in range(int(rng.integers(3, 7))):
-        centre = np.r_[rng.random(2) * 10.0, rng.uniform(0.3, 1.2)]
-        radius = rng.uniform(0.4, 1.2, 3)
-        direction = rng.standard_normal((3000, 3))
-        direction /= np.linalg.norm(direction, axis=1, keepdims=True)
-        parts.append(centre + direction * radius * rng.uniform(0.7, 1.0, (3000, 1)))
-    xyz = np.concatenate(parts).astype(np.float32)
-    xyz[:, 2] -= xyz[:, 2].min()
-    rgb = np.clip(np.array([0.3, 0.5, 0.2]) + 0.15 * rng.standard_normal((len(xyz), 3)), 0, 1).astype(np.float32)
-    return PointCloud(xyz=xyz, rgb=rgb)
+SPLATS = ("guitar.compressed.ply", "fruit_drops_minimal.3dgs.ply")  # real captures of no room (../shared/samples)
 
 
-def single_object(index: int) -> tuple[PointCloud, SceneGraph]:
-    """The points of the largest piece of furniture of a test room, alone."""
-    scene = generate_scene(scene_seed("test", 100 + index), SynthConfig(make_gaussians=False))
-    structure = {"floor", "wall", "ceiling", "door", "window"}
-    candidates = [o for o in scene.graph.objects if o.label not in structure]
-    target = max(candidates, key=lambda o: o.size[0] * o.size[1] * o.size[2])
-    keep = scene.point_object_ids == target.id
-    cloud = scene.point_cloud
-    gt = SceneGraph(id=f"object-{index}", objects=[target])
-    return PointCloud(xyz=cloud.xyz[keep], rgb=cloud.rgb[keep]), gt
-
-
-def scans(rooms: int, objects: int, blobs: int, strength: float):
-    """(name, kind, point cloud, ground truth) of every scan of the run."""
-    config = replace(SynthConfig(make_gaussians=False), scan_artifact_strength=strength)
+def scans(rooms: int, objects: int, blobs: int, strength: float, splat_dir: Path | None = None):
+    """(name, kind, point cloud or splats, ground truth) of every scan of the run."""
     for i in range(objects):
         cloud, gt = single_object(i)
         yield gt.id, "object", cloud, gt
+        cloud, gt = single_object(i, with_floor=True)
+        yield f"floor-{gt.id}", "object_on_floor", cloud, gt
     for i in range(blobs):
         yield f"outdoor-{i}", "outdoor", outdoor_blob(i), SceneGraph(id=f"outdoor-{i}")
+        cloud, gt = paved_yard(i)
+        yield gt.id, "yard", cloud, gt
+    if splat_dir is not None:
+        for i, name in enumerate(SPLATS):
+            if (splat_dir / name).is_file():
+                yield f"splat-{i}", "splat", read_gaussians(splat_dir / name), SceneGraph(id=f"splat-{i}")
+    config = SynthConfig.preset("v3", make_gaussians=False, scan_artifact_strength=strength)
     for i in range(rooms):
         scene = generate_scene(scene_seed("test", i), config)
-        yield scene.name, "room", scene.point_cloud, scene.graph
+        yield f"room-{i}", "room", scene.point_cloud, scene.graph
 
 
 def decode(args) -> None:
@@ -107,82 +90,115 @@ def decode(args) -> None:
     writer = GraphWriter.from_pretrained(args.model)
     options = GenerateOptions(min_evidence=None, max_new_tokens=args.max_new_tokens)
     args.out.mkdir(parents=True, exist_ok=True)
-    for name, kind, cloud, gt in scans(args.rooms, args.objects, args.blobs, args.strength):
+    for name, kind, scan, gt in scans(args.rooms, args.objects, args.blobs, args.strength, args.splats):
         if (args.out / f"{name}.json").is_file():
             continue  # decoded by an earlier run into the same --out
         started = time.perf_counter()
-        pred = writer.generate(point_cloud=cloud, options=options)
+        splat = isinstance(scan, GaussianSplat)
+        pred = writer.generate(point_cloud=None if splat else scan, gaussians=scan if splat else None, options=options)
         record = {"kind": kind, "gt": gt.model_dump(mode="json"), "pred": pred.model_dump(mode="json")}
         (args.out / f"{name}.json").write_text(json.dumps(record), encoding="utf-8")
         print(f"{name}: {len(pred.objects)} objects, {time.perf_counter() - started:.1f} s, warnings "
               f"{[w.code for w in pred.warnings]}", flush=True)
 
 
-def _scan(name: str, kind: str, strength: float) -> PointCloud:
-    """The scan a stored graph was decoded from, regenerated from its name."""
-    index = int(name.rsplit("-", 1)[1])
-    if kind == "room":
-        config = replace(SynthConfig(make_gaussians=False), scan_artifact_strength=strength)
-        return generate_scene(scene_seed("test", index), config).point_cloud
-    return single_object(index)[0] if kind == "object" else outdoor_blob(index)
+def _grounding(scan: PointCloud | GaussianSplat, **settings) -> SceneGrounding:
+    return SceneGrounding.from_samples(scan.xyz, **settings)
 
 
-def report(directory: Path, strength: float) -> dict:
-    """Scores of the stored graphs, with evidence and warnings measured again on the regenerated scans
-    (so a change to the evidence measures is scored without decoding again)."""
+def report(directory: Path, args) -> dict:
+    """Scores of the stored graphs, with evidence, the room judgement and warnings measured again on the
+    regenerated scans (so a change to grounding is scored without decoding again)."""
     rooms, others = [], []
-    for path in sorted(p for p in directory.glob("*.json") if p.name != "report.json"):
+    for name, kind, scan, _ in scans(args.rooms, args.objects, args.blobs, args.strength, args.splats):
+        path = directory / f"{name}.json"
+        if not path.is_file():
+            continue
         record = json.loads(path.read_text(encoding="utf-8"))
         pred, gt = SceneGraph.model_validate(record["pred"]), SceneGraph.model_validate(record["gt"])
-        grounding = SceneGrounding.from_samples(_scan(path.stem, record["kind"], strength).xyz)
-        evidence = np.array([grounding.measure(o).evidence for o in pred.objects], float)
-        if record["kind"] == "room":
-            rooms.append((evidence, true_positives(pred, gt), len(gt.objects)))
+        plain = _grounding(scan)
+        evidence = np.array([plain.measure(o).evidence for o in pred.objects], float)
+        kept = {}  # per non-room bar (None: none): the objects the writer keeps at the default min_evidence
+        for bar in NON_ROOM_BARS:
+            rule = _grounding(scan, min_evidence=DEFAULT_MIN_EVIDENCE, non_room_min_evidence=bar)
+            rule.ground(pred.objects, [])
+            kept[bar] = (np.array([rule.keeps(o) for o in pred.objects], bool), [w.code for w in rule.warnings()])
+        if kind == "room":
+            rooms.append((name, evidence, true_positives(pred, gt), len(gt.objects), kept, plain.structure.is_room))
         else:
             real = true_positives(pred, gt, same_label=False)
-            shell = np.array([grounding._shell_without_room(o) for o in pred.objects], bool)
-            evidence = np.where(shell, 0.0, evidence)  # what the writer drops as an invented room shell
-            others.append((record["kind"], evidence[~real], [w.code for w in grounding.warnings()], path.stem))
-    out: dict = {"rooms": len(rooms), "filter": [], "calibration": [], "non_room": []}
-    n_gt = sum(g for _, _, g in rooms)
-    all_ev = np.concatenate([e for e, _, _ in rooms]) if rooms else np.zeros(0)
-    all_tp = np.concatenate([t for _, t, _ in rooms]) if rooms else np.zeros(0, bool)
+            others.append((name, kind, real, kept, [o.label for o in pred.objects]))
+    out: dict = {"rooms": len(rooms), "filter": [], "room_rule": [], "calibration": [], "non_room": [], "non_room_by_kind": []}
+    all_ev = np.concatenate([r[1] for r in rooms]) if rooms else np.zeros(0)
+    all_tp = np.concatenate([r[2] for r in rooms]) if rooms else np.zeros(0, bool)
     for t in (None, *THRESHOLDS):
-        keep = np.ones(len(all_ev), bool) if t is None else all_ev >= t
-        tp = int(all_tp[keep].sum())
-        precision = tp / max(int(keep.sum()), 1)
-        recall = tp / max(n_gt, 1)
-        f1 = np.mean([2 * t_[(e >= (t or 0))].sum() / max(int((e >= (t or 0)).sum()) + g, 1) for e, t_, g in rooms])
-        out["filter"].append({"min_evidence": t, "kept": int(keep.sum()), "precision": precision, "recall": recall,
-                              "f1": float(f1)})
+        out["filter"].append({"min_evidence": t, **_detection([(r[2], r[1] >= (t or 0), r[3]) for r in rooms])})
+    for bar in NON_ROOM_BARS:
+        out["room_rule"].append({"non_room_min_evidence": bar, **_detection([(r[2], r[4][bar][0], r[3]) for r in rooms]),
+                                 "warned_rooms": [r[0] for r in rooms if r[4][bar][1]],
+                                 "judged_not_room": [r[0] for r in rooms if not r[5]]})
     for lo, hi in zip(BINS[:-1], BINS[1:], strict=True):
         in_bin = (all_ev >= lo) & (all_ev < hi)
         out["calibration"].append({"bin": f"{lo:.1f}-{min(hi, 1.0):.1f}", "objects": int(in_bin.sum()),
                                    "tp_share": float(all_tp[in_bin].mean()) if in_bin.any() else None})
-    for kind, evidence, warnings, name in others:
-        out["non_room"].append({"scan": name, "kind": kind, "invented": int(len(evidence)), "warnings": warnings,
-                                **{f"dropped@{t:g}": int((evidence < t).sum()) for t in THRESHOLDS}})
+    for name, kind, real, kept, labels in others:
+        out["non_room"].append({
+            "scan": name, "kind": kind, "decoded": len(real), "invented": int((~real).sum()), "real": int(real.sum()),
+            "warnings": kept[None][1],
+            **{f"dropped@{_bar(bar)}": int((~kept[bar][0] & ~real).sum()) for bar in NON_ROOM_BARS},
+            **{f"real_kept@{_bar(bar)}": int((kept[bar][0] & real).sum()) for bar in NON_ROOM_BARS},
+            "kept_invented": {_bar(bar): [lab for lab, k, r in zip(labels, kept[bar][0], real, strict=True) if k and not r]
+                              for bar in NON_ROOM_BARS},
+        })
+    for kind in [*sorted({r["kind"] for r in out["non_room"]}), "all"]:
+        rows = [r for r in out["non_room"] if kind in ("all", r["kind"])]
+        out["non_room_by_kind"].append({
+            "kind": kind, "scans": len(rows), "invented": sum(r["invented"] for r in rows),
+            "warned": sum(bool(r["warnings"]) for r in rows), "real": sum(r["real"] for r in rows),
+            **{f"dropped@{_bar(b)}": sum(r[f"dropped@{_bar(b)}"] for r in rows) for b in NON_ROOM_BARS},
+            **{f"real_kept@{_bar(b)}": sum(r[f"real_kept@{_bar(b)}"] for r in rows) for b in NON_ROOM_BARS},
+        })
     return out
 
 
+def _bar(bar: float | None) -> str:
+    return "off" if bar is None else f"{bar:g}"
+
+
+def _detection(rooms: list[tuple[np.ndarray, np.ndarray, int]]) -> dict:
+    """Pooled precision and recall, mean per-room F1, of (true-positive flags, kept flags, ground-truth count) per room."""
+    kept = sum(int(k.sum()) for _, k, _ in rooms)
+    tp = sum(int(t[k].sum()) for t, k, _ in rooms)
+    n_gt = sum(g for _, _, g in rooms)
+    f1 = [2 * int(t[k].sum()) / max(int(k.sum()) + g, 1) for t, k, g in rooms]
+    return {"kept": kept, "precision": tp / max(kept, 1), "recall": tp / max(n_gt, 1), "f1": float(np.mean(f1)) if f1 else 0.0}
+
+
 def print_report(out: dict) -> None:
-    print(f"\nperturbed rooms: {out['rooms']}")
+    print(f"\nperturbed v3 test rooms: {out['rooms']}")
     print(f"{'min_evidence':>12} {'kept':>5} {'precision':>9} {'recall':>7} {'F1':>6}")
     for row in out["filter"]:
         t = "off" if row["min_evidence"] is None else f"{row['min_evidence']:g}"
         print(f"{t:>12} {row['kept']:>5} {100 * row['precision']:>9.1f} {100 * row['recall']:>7.1f} {100 * row['f1']:>6.1f}")
+    print(f"\nrooms at min_evidence {DEFAULT_MIN_EVIDENCE:g} per non_room_min_evidence (the rule must leave rooms alone)")
+    for row in out["room_rule"]:
+        print(f"{_bar(row['non_room_min_evidence']):>12} {row['kept']:>5} {100 * row['precision']:>9.1f} "
+              f"{100 * row['recall']:>7.1f} {100 * row['f1']:>6.1f}  warned={row['warned_rooms']} "
+              f"not-a-room={row['judged_not_room']}")
     print("\ncalibration (evidence bin, predicted objects, share true positive @0.25)")
     for row in out["calibration"]:
         share = "-" if row["tp_share"] is None else f"{100 * row['tp_share']:.1f}"
         print(f"{row['bin']:>8} {row['objects']:>5} {share:>6}")
-    print("\nnon-room scans (invented objects dropped at each min_evidence)")
+    print(f"\nnon-room scans: invented objects dropped at min_evidence {DEFAULT_MIN_EVIDENCE:g} per non_room_min_evidence")
     for row in out["non_room"]:
         drops = " ".join(f"{k}={v}" for k, v in row.items() if k.startswith("dropped@"))
-        print(f"{row['scan']:>10} {row['kind']:>8} invented={row['invented']:>3} warnings={row['warnings']} {drops}")
-    total = sum(r["invented"] for r in out["non_room"])
-    for t in THRESHOLDS:
-        dropped = sum(r[f"dropped@{t:g}"] for r in out["non_room"])
-        print(f"  min_evidence {t:g}: {dropped}/{total} invented dropped ({100 * dropped / max(total, 1):.0f} %)")
+        print(f"{row['scan']:>16} {row['kind']:>15} invented={row['invented']:>3} real={row['real']} "
+              f"warnings={row['warnings']} {drops}")
+    for row in out["non_room_by_kind"]:
+        drops = " ".join(f"{k}={100 * v / max(row['invented'], 1):.0f}%" for k, v in row.items() if k.startswith("dropped@"))
+        real = " ".join(f"{k}={v}" for k, v in row.items() if k.startswith("real_kept@"))
+        print(f"  {row['kind']:>15}: {row['scans']} scans, {row['warned']} warned, {row['invented']} invented, "
+              f"{row['real']} real; {drops}; {real}")
 
 
 def main() -> None:
@@ -193,12 +209,14 @@ def main() -> None:
     parser.add_argument("--objects", type=int, default=2)
     parser.add_argument("--blobs", type=int, default=2)
     parser.add_argument("--strength", type=float, default=1.0)
+    parser.add_argument("--splats", type=Path, default=Path("../shared/samples/splats"),
+                        help="folder of the real sample splats (skipped when missing)")
     parser.add_argument("--max-new-tokens", type=int, default=2000)
     parser.add_argument("--reuse", action="store_true", help="score the graphs stored in --out without decoding")
     args = parser.parse_args()
     if not args.reuse:
         decode(args)
-    out = report(args.out, args.strength)
+    out = report(args.out, args)
     print_report(out)
     (args.out / "report.json").write_text(json.dumps(out, indent=1), encoding="utf-8")
 

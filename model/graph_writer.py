@@ -390,6 +390,7 @@ def _grounding(scene: PreparedScene, options: GenerateOptions) -> SceneGrounding
     grounding = SceneGrounding.from_prepared(
         scene,
         min_evidence=options.min_evidence,
+        non_room_min_evidence=options.non_room_min_evidence,
         min_consistency=options.min_consistency,
         drop_objects=options.objects is None,
     )

@@ -122,11 +122,19 @@ class ScanInput(_Strict):
     dropped: dict[str, int] = Field(default_factory=dict, description="Dropped elements by reason.")
 
 
+MAX_WARNING_LABELS = 64
+
+
 class GraphWarning(_Strict):
     """Something the reader of a graph must know about it (e.g. the scan does not look like a room)."""
 
     code: str = Field(min_length=1, max_length=64, pattern=r"^[a-z][a-z0-9_]*$", description="Stable, machine-readable.")
     message: str = Field(min_length=1, max_length=500)
+    dropped: dict[str, int] | None = Field(
+        default=None,
+        max_length=MAX_WARNING_LABELS,
+        description="Decoded objects the warning's rule dropped, as label -> count (e.g. the room a model invents around one object).",
+    )
 
 
 # --- rooms layer (issue 30: scans larger than one room are partitioned, decoded per room, merged) ---

@@ -29,6 +29,7 @@ class Grounding(StrEnum):
 
 
 DEFAULT_MIN_EVIDENCE = 0.4  # measured on perturbed test rooms and non-room scans, see docs/grounding.md
+DEFAULT_NON_ROOM_MIN_EVIDENCE = 0.9  # measured on generated non-room scans and v3 rooms, see docs/grounding.md
 
 
 class UpAxis(StrEnum):
@@ -149,6 +150,17 @@ class GenerateOptions(BaseModel):
         description=(
             "Drop decoded objects whose evidence is below this (their relationships go with them); null keeps"
             " every object. Not applied to the given objects of relation-only mode, nor when grounding is off."
+        ),
+    )
+    non_room_min_evidence: float | None = Field(
+        default=DEFAULT_NON_ROOM_MIN_EVIDENCE,
+        ge=0.0,
+        le=1.0,
+        description=(
+            "When the scan shows no room (no floor plane or no walls: one object, an outdoor scene), the evidence"
+            " every decoded object other than a floor on the scan's floor plane must reach instead (walls, doors,"
+            " windows and ceilings are dropped there whatever their evidence). The no_room_structure warning lists"
+            " what was dropped. null: only min_evidence applies. Ignored when min_evidence is null."
         ),
     )
     min_consistency: float | None = Field(

@@ -7,7 +7,11 @@ trained on rooms. The graph then says so with a warning instead of presenting an
   scan's height, found when its cells cover at least FLOOR_COVER of the scan's plan (on a
   PLAN_CELL grid, over the occupied columns) and at least FLOOR_MIN_AREA;
 * walls: with the plan turned onto the walls' direction (``model/preprocess/wall_alignment.py``), plan columns
-  whose occupied height spans at least WALL_HEIGHT above the floor (or the scan's bottom), that
+  whose occupied WALL_LAYER slices above the floor (or the scan's bottom) add up to at least
+  WALL_HEIGHT (slices, not the span from lowest to highest sample: under a scanned ceiling every
+  column spans floor to ceiling, a wall's column is filled all the way up) and that reach
+  WALL_REACH of the way up to the scan's top (a car's side or a fence in a yard with trees is
+  not the yard's wall), that
   are thin (no tall column WALL_THICK_CELLS away on either side across the run) and lie in a
   straight run of at least WALL_RUN_CELLS such columns; walls are found when those add up to
   WALL_MIN_LENGTH. Bushes, people and furniture are tall too, but not thin straight runs.
@@ -28,6 +32,8 @@ FLOOR_SEARCH = 0.3
 FLOOR_COVER = 0.3
 FLOOR_MIN_AREA = 2.0
 WALL_HEIGHT = 1.5
+WALL_LAYER = 0.1
+WALL_REACH = 0.6
 WALL_MIN_LENGTH = 4.0
 WALL_THICK_CELLS = 2
 WALL_RUN_CELLS = 6
@@ -63,12 +69,13 @@ def room_structure(centers: np.ndarray) -> RoomStructure:
     floor_z, covered = _floor_layer(z, column, bottom, top)
     floor = covered >= FLOOR_COVER * len(np.unique(column)) and covered * PLAN_CELL**2 >= FLOOR_MIN_AREA
     base = floor_z if floor else bottom
-    order = np.argsort(column, kind="stable")
-    starts = np.r_[0, np.nonzero(np.diff(column[order]))[0] + 1]
-    keys = column[order][starts]
-    heights = np.maximum.reduceat(z[order], starts) - np.maximum(np.minimum.reduceat(z[order], starts), base)
-    tall = np.zeros(int(shape[0] * shape[1]), bool)
-    tall[keys[heights >= WALL_HEIGHT]] = True
+    above = z >= base - WALL_LAYER / 2
+    layer = np.floor((z[above] - base) / WALL_LAYER).astype(np.int64) + 1
+    layers = np.unique(column[above] * (int(layer.max(initial=0)) + 1) + layer)  # occupied (column, layer) pairs
+    occupied = np.bincount(layers // (int(layer.max(initial=0)) + 1), minlength=int(shape[0] * shape[1]))
+    highest = np.full(int(shape[0] * shape[1]), -np.inf)
+    np.maximum.at(highest, column, z)
+    tall = (occupied * WALL_LAYER >= WALL_HEIGHT) & (highest >= base + WALL_REACH * (top - base))
     wall = _thin_runs(tall.reshape(int(shape[0]), int(shape[1])))
     return RoomStructure(bool(floor), floor_z if floor else None, float(wall.sum() * PLAN_CELL))
 

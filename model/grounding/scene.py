@@ -9,18 +9,24 @@ judge keeps ``consistency`` null and is never dropped for it.
 When the scan shows no walls (:mod:`room`), decoded walls, doors, windows and ceilings are
 unsupported whatever their evidence (the scan's own surfaces may touch them: a box of ground
 under an invented wall), and so is a floor when it shows no floor plane: that is the room a
-model trained on rooms invents around a single object or an outdoor scene.
+model trained on rooms invents around a single object or an outdoor scene. The furniture it
+invents there sits on real surfaces (a bush, a car, the parts of the one object scanned), so
+its evidence is as good as in a room; a scan that is not a room therefore holds every other
+object to the stricter ``non_room_min_evidence`` (a floor on the scan's floor plane excepted:
+that surface is there). What these two rules drop is listed in the ``no_room_structure``
+warning (labels and counts), so a reader sees what the scan's shape removed.
 """
 
 from __future__ import annotations
 
 import time
+from collections import Counter
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from graphwrit3r.model.geometry.box import Box
-from graphwrit3r.schemas.graph import GraphWarning, Relationship, SceneObject
+from graphwrit3r.schemas.graph import MAX_WARNING_LABELS, GraphWarning, Relationship, SceneObject
 
 from .evidence import ObjectEvidence, ScanCells, object_evidence
 from .predicates import consistency
@@ -47,13 +53,15 @@ class SceneGrounding:
         min_evidence: float | None = None,
         min_consistency: float | None = None,
         drop_objects: bool = True,
+        non_room_min_evidence: float | None = None,
     ) -> None:
         self.cells = cells
         self.min_evidence = min_evidence if drop_objects else None
         self.min_consistency = min_consistency
+        self.non_room_min_evidence = non_room_min_evidence
         self._evidence: dict[tuple, ObjectEvidence] = {}  # by id and box: the stream and the graph measure once
         self._kept: dict[int, SceneObject] = {}
-        self._dropped: set[int] = set()
+        self._dropped: dict[int, tuple[str, str]] = {}  # id -> (label, why: "evidence" or "no_room")
         self.seconds = 0.0  # time spent grounding this scene (the benchmark reads it)
         self._structure: RoomStructure | None = None
 
@@ -94,8 +102,9 @@ class SceneGrounding:
     def object(self, obj: SceneObject) -> SceneObject | None:
         """``obj`` with its evidence, or None when the scan does not support it (it is dropped)."""
         measured = self.measure(obj)
-        if not self.keeps(obj):
-            self._dropped.add(obj.id)
+        reason = self.drop_reason(obj)
+        if reason is not None:
+            self._dropped[obj.id] = (obj.label, reason)
             self._kept.pop(obj.id, None)
             return None
         grounded = obj.model_copy(update={"evidence": round(measured.evidence, 4), "evidence_detail": measured.detail()})
@@ -103,9 +112,25 @@ class SceneGrounding:
         return grounded
 
     def keeps(self, obj: SceneObject) -> bool:
+        return self.drop_reason(obj) is None
+
+    def drop_reason(self, obj: SceneObject) -> str | None:
+        """None when ``obj`` is kept; "no_room" when the scan's shape rules it out, "evidence" when its support is too low."""
         if self.min_evidence is None:
-            return True
-        return self.measure(obj).evidence >= self.min_evidence and not self._shell_without_room(obj)
+            return None
+        if self._shell_without_room(obj):
+            return "no_room"
+        evidence = self.measure(obj).evidence
+        if evidence < self.min_evidence:
+            return "evidence"
+        if (
+            self.non_room_min_evidence is not None
+            and evidence < self.non_room_min_evidence
+            and not self.structure.is_room
+            and obj.label.strip().lower() not in FLOOR_LABELS  # a floor needs the floor plane, checked above
+        ):
+            return "no_room"
+        return None
 
     @property
     def structure(self) -> RoomStructure:
@@ -150,10 +175,16 @@ class SceneGrounding:
         structure = self.structure
         if not structure.is_room:
             missing = " and ".join(name for name, found in (("floor plane", structure.floor), ("walls", structure.walls)) if not found)
+            dropped = Counter(label for label, why in self._dropped.values() if why == "no_room")
+            listed = ", ".join(f"{n} {label}" for label, n in sorted(dropped.items(), key=lambda kv: (-kv[1], kv[0])))
             out.append(
                 GraphWarning(
                     code="no_room_structure",
-                    message=f"the scan shows no {missing}: it may not be a room; objects the scan does not support were dropped",
+                    message=(
+                        f"the scan shows no {missing}: it may not be a room; "
+                        + (f"dropped as a room the scan does not show: {listed}" if dropped else "no object was dropped for it")
+                    )[:500],
+                    dropped=dict(sorted(dropped.items())[:MAX_WARNING_LABELS]) or None,
                 )
             )
         decoded = len(self._kept) + len(self._dropped)

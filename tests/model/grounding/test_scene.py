@@ -1,5 +1,7 @@
 """Grounding a whole graph: true objects kept, invented ones dropped with their edges, warnings."""
 
+import numpy as np
+
 from graphwrit3r.model.grounding.scene import SceneGrounding
 from graphwrit3r.schemas.graph import Relationship, SceneObject
 from graphwrit3r.schemas.options import DEFAULT_MIN_EVIDENCE
@@ -63,3 +65,79 @@ def test_relation_only_mode_keeps_given_objects(room):
     grounding = SceneGrounding.from_samples(room.point_cloud.xyz, min_evidence=0.99, drop_objects=False)
     kept, _ = grounding.ground(_invented(room, 0), [])
     assert len(kept) == len(_invented(room, 0)) and all(o.evidence == 0.0 for o in kept)
+
+
+def _light_v3(**overrides):
+    from graphwrit3r.model.synth import SynthConfig
+
+    return SynthConfig.preset("v3", points_per_m2=150, min_points=8000, max_points=20000, make_gaussians=False, **overrides)
+
+
+def _parts_of(piece: SceneObject, start_id: int) -> list[SceneObject]:
+    """Boxes a room model writes on one object's own points: its halves, its lower part, the whole box, named as furniture."""
+    cx, cy, cz = piece.center
+    sx, sy, sz = piece.size
+    boxes = [
+        ((cx - sx / 4, cy, cz), (sx / 2, sy, sz)),
+        ((cx + sx / 4, cy, cz), (sx / 2, sy, sz)),
+        ((cx, cy, cz - sz / 4), (sx, sy, sz / 2)),
+        ((cx, cy, cz), (sx, sy, sz)),
+    ]
+    return [SceneObject(id=start_id + k, label="cabinet", center=c, size=s, yaw=piece.yaw) for k, (c, s) in enumerate(boxes)]
+
+
+def test_a_single_object_scan_holds_invented_furniture_to_the_stricter_bar():
+    from graphwrit3r.model.synth.nonroom import single_object
+
+    cloud, truth = single_object(0, config=_light_v3())  # a counter
+    piece = truth.objects[0]
+    shell = [SceneObject(id=50, label="wall", center=(piece.center[0], piece.center[1], 1.2), size=(3.0, 0.1, 2.4), yaw=0.0)]
+    objects = _parts_of(piece, 10) + shell
+    plain = SceneGrounding.from_samples(cloud.xyz, min_evidence=DEFAULT_MIN_EVIDENCE)
+    evidence = {o.id: plain.measure(o).evidence for o in objects}
+    bar = 0.5 * (DEFAULT_MIN_EVIDENCE + max(evidence[o.id] for o in objects[:-1]))  # between the weakest kept and the best
+    strict = SceneGrounding.from_samples(cloud.xyz, min_evidence=DEFAULT_MIN_EVIDENCE, non_room_min_evidence=bar)
+    kept, _ = strict.ground(objects, [])
+    assert not strict.structure.is_room
+    assert {o.id for o in kept} == {o.id for o in objects[:-1] if evidence[o.id] >= bar}
+    assert {o.id for o in plain.ground(objects, [])[0]} == {o.id for o in objects[:-1] if evidence[o.id] >= DEFAULT_MIN_EVIDENCE}
+    warning = next(w for w in strict.warnings() if w.code == "no_room_structure")
+    between = sum(DEFAULT_MIN_EVIDENCE <= evidence[o.id] < bar for o in objects[:-1])
+    assert between >= 1, "some invented part is as well supported as furniture in a room"
+    expected = {"wall": 1, "cabinet": between}
+    assert warning.dropped == expected  # the evidence-only drops are not the room rule's
+    assert all(f"{n} {label}" in warning.message for label, n in expected.items())
+
+
+def test_the_non_room_bar_leaves_rooms_alone(room):
+    """The strictest bar changes nothing on a generated room (nor on a perturbed v3 one): their scans show a room."""
+    from graphwrit3r.model.synth import generate_scene, scene_seed
+
+    perturbed = generate_scene(scene_seed("test", 3), _light_v3(scan_artifact_strength=1.0))
+    for scene in (room, perturbed):
+        objects = list(scene.graph.objects) + _invented(scene, 1000)
+        kept = {}
+        for bar in (None, 1.0):
+            grounding = SceneGrounding.from_samples(scene.point_cloud.xyz, min_evidence=DEFAULT_MIN_EVIDENCE, non_room_min_evidence=bar)
+            kept[bar] = [o.id for o in grounding.ground(objects, [])[0]]
+            assert grounding.warnings() == []
+        assert kept[1.0] == kept[None] and len(kept[None]) >= len(scene.graph.objects) - 2
+
+
+def test_a_floor_on_the_floor_plane_of_a_yard_is_kept_and_furniture_on_a_car_is_not():
+    from graphwrit3r.model.synth.nonroom import paved_yard
+
+    cloud, truth = paved_yard(1)
+    paving = truth.objects[0]
+    floor = paving.model_copy(update={"id": 1, "size": (8.0, 8.0, 0.05), "center": (6.0, 6.0, 0.02)})
+    low = cloud.xyz[(cloud.xyz[:, 2] > 0.2) & (cloud.xyz[:, 2] < 1.3)]  # car sides and tree trunks, no paving, no crowns
+    grid = np.arange(2.0, 10.01, 0.1)
+    counts = [(int(np.sum((np.abs(low[:, 0] - x) < 2.1) & (np.abs(low[:, 1] - y) < 0.9))), x, y) for x in grid for y in grid]
+    _, x, y = max(counts)  # the car is where a 4.2 m x 1.8 m box holds the most low samples
+    car = SceneObject(id=2, label="bed", center=(float(x), float(y), 0.75), size=(4.2, 1.8, 1.4), yaw=0.0)
+    grounding = SceneGrounding.from_samples(cloud.xyz, min_evidence=DEFAULT_MIN_EVIDENCE, non_room_min_evidence=1.0)
+    assert grounding.structure.floor and not grounding.structure.walls
+    kept, _ = grounding.ground([floor, car], [])
+    assert grounding.measure(car).evidence >= DEFAULT_MIN_EVIDENCE  # the scan supports the box; the room rule removes it
+    assert [o.id for o in kept] == [1]
+    assert next(w for w in grounding.warnings() if w.code == "no_room_structure").dropped == {"bed": 1}
