@@ -40,7 +40,7 @@ from graphwrit3r.model.synth.nonroom import outdoor_blob, paved_yard, single_obj
 from graphwrit3r.schemas import GenerateOptions, SceneGraph
 from graphwrit3r.schemas.options import DEFAULT_MIN_EVIDENCE
 
-NON_ROOM_BARS = (None, 0.5, 0.6, 0.7, 0.8, 0.9)
+NON_ROOM_BARS = (None, 0.5, 0.6, 0.7, 0.8, 0.9)  # None: the rule before non_room_min_evidence
 THRESHOLDS = (0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4)
 BINS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0001)
 IOU = 0.25

@@ -29,7 +29,7 @@ class Grounding(StrEnum):
 
 
 DEFAULT_MIN_EVIDENCE = 0.4  # measured on perturbed test rooms and non-room scans, see docs/grounding.md
-DEFAULT_NON_ROOM_MIN_EVIDENCE = 0.9  # measured on generated non-room scans and v3 rooms, see docs/grounding.md
+DEFAULT_NON_ROOM_MIN_EVIDENCE = 0.7  # measured on generated non-room scans and v3 rooms, see docs/grounding.md
 
 
 class UpAxis(StrEnum):

@@ -124,20 +124,20 @@ def test_the_non_room_bar_leaves_rooms_alone(room):
         assert kept[1.0] == kept[None] and len(kept[None]) >= len(scene.graph.objects) - 2
 
 
-def test_a_floor_on_the_floor_plane_of_a_yard_is_kept_and_furniture_on_a_car_is_not():
+def test_a_floor_on_the_floor_plane_of_a_yard_is_kept_and_a_bed_cut_from_a_car_is_not():
     from graphwrit3r.model.synth.nonroom import paved_yard
 
     cloud, truth = paved_yard(1)
-    paving = truth.objects[0]
-    floor = paving.model_copy(update={"id": 1, "size": (8.0, 8.0, 0.05), "center": (6.0, 6.0, 0.02)})
+    floor = truth.objects[0].model_copy(update={"id": 1, "size": (8.0, 8.0, 0.05), "center": (6.0, 6.0, 0.02)})
     low = cloud.xyz[(cloud.xyz[:, 2] > 0.2) & (cloud.xyz[:, 2] < 1.3)]  # car sides and tree trunks, no paving, no crowns
     grid = np.arange(2.0, 10.01, 0.1)
     counts = [(int(np.sum((np.abs(low[:, 0] - x) < 2.1) & (np.abs(low[:, 1] - y) < 0.9))), x, y) for x in grid for y in grid]
     _, x, y = max(counts)  # the car is where a 4.2 m x 1.8 m box holds the most low samples
-    car = SceneObject(id=2, label="bed", center=(float(x), float(y), 0.75), size=(4.2, 1.8, 1.4), yaw=0.0)
-    grounding = SceneGrounding.from_samples(cloud.xyz, min_evidence=DEFAULT_MIN_EVIDENCE, non_room_min_evidence=1.0)
-    assert grounding.structure.floor and not grounding.structure.walls
-    kept, _ = grounding.ground([floor, car], [])
-    assert grounding.measure(car).evidence >= DEFAULT_MIN_EVIDENCE  # the scan supports the box; the room rule removes it
-    assert [o.id for o in kept] == [1]
-    assert next(w for w in grounding.warnings() if w.code == "no_room_structure").dropped == {"bed": 1}
+    bed = SceneObject(id=2, label="bed", center=(float(x), float(y), 0.6), size=(1.8, 2.1, 1.2), yaw=0.0)
+    plain = SceneGrounding.from_samples(cloud.xyz, min_evidence=DEFAULT_MIN_EVIDENCE, non_room_min_evidence=None)
+    assert [o.id for o in plain.ground([floor, bed], [])[0]] == [1, 2]
+    assert 0.5 < plain.measure(bed).evidence < 0.9  # the car's top and sides support a bed-sized box well
+    strict = SceneGrounding.from_samples(cloud.xyz, min_evidence=DEFAULT_MIN_EVIDENCE, non_room_min_evidence=0.9)
+    assert strict.structure.floor and not strict.structure.walls
+    assert [o.id for o in strict.ground([floor, bed], [])[0]] == [1]  # the paving is there: its floor stays
+    assert next(w for w in strict.warnings() if w.code == "no_room_structure").dropped == {"bed": 1}
