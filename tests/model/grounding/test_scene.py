@@ -1,10 +1,11 @@
 """Grounding a whole graph: true objects kept, invented ones dropped with their edges, warnings."""
 
 import numpy as np
+import pytest
 
 from graphwrit3r.model.grounding.scene import SceneGrounding
 from graphwrit3r.schemas.graph import Relationship, SceneObject
-from graphwrit3r.schemas.options import DEFAULT_MIN_EVIDENCE
+from graphwrit3r.schemas.options import DEFAULT_MIN_EVIDENCE, DEFAULT_NON_ROOM_MIN_EVIDENCE
 
 from .conftest import outdoor_blob
 
@@ -141,3 +142,19 @@ def test_a_floor_on_the_floor_plane_of_a_yard_is_kept_and_a_bed_cut_from_a_car_i
     assert strict.structure.floor and not strict.structure.walls
     assert [o.id for o in strict.ground([floor, bed], [])[0]] == [1]  # the paving is there: its floor stays
     assert next(w for w in strict.warnings() if w.code == "no_room_structure").dropped == {"bed": 1}
+
+
+@pytest.mark.parametrize("index", [0, 2, 5])  # a counter, a kitchen cabinet, a nightstand
+def test_the_default_non_room_bar_keeps_a_lone_piece_boxed_whole(index):
+    """A correct box on a scan of one object is not invented: the default bar must let it through."""
+    from graphwrit3r.model.synth.nonroom import single_object
+
+    cloud, truth = single_object(index, config=_light_v3())
+    grounding = SceneGrounding.from_samples(
+        cloud.xyz, min_evidence=DEFAULT_MIN_EVIDENCE, non_room_min_evidence=DEFAULT_NON_ROOM_MIN_EVIDENCE
+    )
+    kept, _ = grounding.ground(truth.objects, [])
+    assert not grounding.structure.is_room
+    assert [o.id for o in kept] == [truth.objects[0].id]
+    warning = next(w for w in grounding.warnings() if w.code == "no_room_structure")
+    assert warning.dropped is None and "no object was dropped" in warning.message
