@@ -8,8 +8,14 @@ applied at each threshold. Scans:
 * perturbed test rooms: ``graphwrit3r.model.synth`` test rooms with scan artifacts
   (``scan_artifact_strength``, default 1.0: strays, outlier clusters, points under the floor,
   corridors through doors, unscanned walls, tilt, offsets);
-* non-room scans: the points of one piece of furniture of a test room alone, and an outdoor
-  blob (uneven ground with a few bushes and a rock, no walls).
+* non-room scans: the points of one piece of furniture of a test room alone (with and without
+  the floor round it), outdoor ground with bushes, a paved yard with trees and a car, and the
+  real sample splats (``--splats``) when present;
+* the cost of the stricter non-room bar: the evidence of the true box of each lone piece
+  (``--pieces`` of them, no decoding): a correct detection on a non-room scan has about that
+  support, so a bar above it drops real objects;
+* the room judgement alone on more perturbed test rooms (``--judge-rooms``, no decoding): a room
+  read as not a room would have its furniture held to the non-room bar.
 
 Detection: a prediction is a true positive when Hungarian matching on 3D IoU, within the same
 label, pairs it with a ground-truth object at IoU >= 0.25 (the eval's class-aware protocol,
@@ -40,7 +46,7 @@ from graphwrit3r.model.synth.nonroom import outdoor_blob, paved_yard, single_obj
 from graphwrit3r.schemas import GenerateOptions, SceneGraph
 from graphwrit3r.schemas.options import DEFAULT_MIN_EVIDENCE
 
-NON_ROOM_BARS = (None, 0.5, 0.6, 0.7, 0.8, 0.9)  # None: the rule before non_room_min_evidence
+NON_ROOM_BARS = (None, 0.5, 0.6, 0.7, 0.75, 0.8, 0.85, 0.9)  # None: the rule before non_room_min_evidence
 THRESHOLDS = (0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4)
 BINS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0001)
 IOU = 0.25
@@ -128,7 +134,8 @@ def report(directory: Path, args) -> dict:
         else:
             real = true_positives(pred, gt, same_label=False)
             others.append((name, kind, real, kept, [o.label for o in pred.objects]))
-    out: dict = {"rooms": len(rooms), "filter": [], "room_rule": [], "calibration": [], "non_room": [], "non_room_by_kind": []}
+    out: dict = {"rooms": len(rooms), "filter": [], "room_rule": [], "calibration": [], "non_room": [], "non_room_by_kind": [],
+                 "true_pieces": true_piece_cost(args.pieces), "judged_rooms": judge_rooms(args.judge_rooms, args.strength)}
     all_ev = np.concatenate([r[1] for r in rooms]) if rooms else np.zeros(0)
     all_tp = np.concatenate([r[2] for r in rooms]) if rooms else np.zeros(0, bool)
     for t in (None, *THRESHOLDS):
@@ -159,6 +166,28 @@ def report(directory: Path, args) -> dict:
             **{f"real_kept@{_bar(b)}": sum(r[f"real_kept@{_bar(b)}"] for r in rows) for b in NON_ROOM_BARS},
         })
     return out
+
+
+def true_piece_cost(pieces: int) -> dict:
+    """Evidence of the true box of each lone piece, and how many of them each non-room bar keeps."""
+    evidence = []
+    for i in range(pieces):
+        cloud, gt = single_object(i)
+        evidence.append((gt.objects[0].label, round(_grounding(cloud).measure(gt.objects[0]).evidence, 3)))
+    kept = {_bar(b): sum(e >= max(b or 0.0, DEFAULT_MIN_EVIDENCE) for _, e in evidence) for b in NON_ROOM_BARS}
+    return {"pieces": len(evidence), "evidence": evidence, "kept": kept}
+
+
+def judge_rooms(rooms: int, strength: float) -> dict:
+    """How many perturbed v3 test rooms the room judgement reads as not a room (their furniture would meet the non-room bar)."""
+    config = SynthConfig.preset("v3", make_gaussians=False, scan_artifact_strength=strength)
+    misread = []
+    for i in range(rooms):
+        scene = generate_scene(scene_seed("test", i), config)
+        structure = _grounding(scene.point_cloud).structure
+        if not structure.is_room:
+            misread.append({"room": i, "floor": structure.floor, "wall_length": round(structure.wall_length, 2)})
+    return {"rooms": rooms, "not_a_room": misread}
 
 
 def _bar(bar: float | None) -> str:
@@ -199,6 +228,13 @@ def print_report(out: dict) -> None:
         real = " ".join(f"{k}={v}" for k, v in row.items() if k.startswith("real_kept@"))
         print(f"  {row['kind']:>15}: {row['scans']} scans, {row['warned']} warned, {row['invented']} invented, "
               f"{row['real']} real; {drops}; {real}")
+    pieces = out["true_pieces"]
+    print(f"\ntrue boxes of {pieces['pieces']} lone pieces kept per non_room_min_evidence: "
+          + " ".join(f"{k}={v}" for k, v in pieces["kept"].items()))
+    print("  " + ", ".join(f"{label} {e:.2f}" for label, e in pieces["evidence"]))
+    judged = out["judged_rooms"]
+    if judged["rooms"]:
+        print(f"\nperturbed v3 test rooms read as not a room: {len(judged['not_a_room'])} of {judged['rooms']} {judged['not_a_room']}")
 
 
 def main() -> None:
@@ -209,6 +245,8 @@ def main() -> None:
     parser.add_argument("--objects", type=int, default=2)
     parser.add_argument("--blobs", type=int, default=2)
     parser.add_argument("--strength", type=float, default=1.0)
+    parser.add_argument("--pieces", type=int, default=12, help="lone pieces whose true box is measured (no decoding)")
+    parser.add_argument("--judge-rooms", type=int, default=0, help="perturbed test rooms only judged room or not (no decoding)")
     parser.add_argument("--splats", type=Path, default=Path("../shared/samples/splats"),
                         help="folder of the real sample splats (skipped when missing)")
     parser.add_argument("--max-new-tokens", type=int, default=2000)
