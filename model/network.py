@@ -27,7 +27,7 @@ from torch import nn
 from transformers import Qwen2ForCausalLM
 
 from graphwrit3r.model.checkpoint.config import GraphWriterConfig
-from graphwrit3r.model.encoders import EncoderConfig, build_point_encoder, build_splat_encoder
+from graphwrit3r.model.encoders import build_point_encoder, build_splat_encoder
 from graphwrit3r.model.io.voxelize import cell_keys
 from graphwrit3r.model.preprocess.scene import EncoderInput, PreparedScene
 
@@ -160,8 +160,8 @@ class GraphWriterModel(nn.Module):
     def __init__(self, config: GraphWriterConfig) -> None:
         super().__init__()
         self.config = config
-        self.point_backbone = build_point_encoder(EncoderConfig.from_dict(config.point_encoder))
-        self.splat_backbone = build_splat_encoder(EncoderConfig.from_dict(config.splat_encoder))
+        self.point_backbone = build_point_encoder(config.point_encoder)
+        self.splat_backbone = build_splat_encoder(config.splat_encoder)
         width = self.point_backbone.out_channels
         hidden = config.llm.hidden_size
         self.point_proj = nn.Sequential(nn.Linear(width, width), nn.GELU(), nn.Linear(width, hidden))

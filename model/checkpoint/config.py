@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
+from graphwrit3r.model.encoders.config import EncoderConfig
 from graphwrit3r.schemas.decoder_language import BinRanges
 
 DEFAULT_PROMPT = (
@@ -54,14 +55,17 @@ class LLMConfig:
         )
 
 
+ENCODER_SECTIONS = ("point_encoder", "splat_encoder")
+
+
 @dataclass
 class GraphWriterConfig:
     """Everything needed to rebuild the network and its input/output conventions."""
 
     name: str = "graphwrit3r-default"
     version: str = "0.1.0"
-    point_encoder: dict = field(default_factory=dict)  # EncoderConfig.to_dict()
-    splat_encoder: dict = field(default_factory=dict)
+    point_encoder: EncoderConfig = field(default_factory=EncoderConfig)
+    splat_encoder: EncoderConfig = field(default_factory=EncoderConfig)  # its builder sets the 11 input channels
     llm: LLMConfig = field(default_factory=LLMConfig)
     bins: BinRanges = field(default_factory=BinRanges)
     prompt: str = DEFAULT_PROMPT
@@ -94,12 +98,20 @@ class GraphWriterConfig:
     training: dict = field(default_factory=dict)  # provenance: command, steps, data, scores
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        """Plain JSON values, as ``config.json`` holds them (the encoders' tuples as lists)."""
+        out = asdict(self)
+        for key in ENCODER_SECTIONS:
+            out[key] = getattr(self, key).to_dict()
+        return out
 
     @classmethod
     def from_dict(cls, data: dict) -> GraphWriterConfig:
+        """Typed sections from ``config.json``; an unknown key anywhere is refused with its section's name."""
         check_known_keys(cls, data)
         values = dict(data)
+        for key in ENCODER_SECTIONS:
+            if isinstance(values.get(key), dict):
+                values[key] = EncoderConfig.from_dict(values[key], section=key)
         if isinstance(values.get("llm"), dict):
             values["llm"] = LLMConfig(**values["llm"])
         if isinstance(values.get("bins"), dict):

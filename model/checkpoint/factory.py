@@ -77,8 +77,8 @@ def new_model(size: str = "default", seed: int = 0, tokenizer=None, **config_ove
     point = _encoder(size)
     splat = _encoder(size, in_channels=SPLAT_IN_CHANNELS)
     config = GraphWriterConfig(
-        point_encoder=point.to_dict(),
-        splat_encoder=splat.to_dict(),
+        point_encoder=point,
+        splat_encoder=splat,
         llm=replace(LLM_SIZES[size], vocab_size=len(tokenizer)),
         eos_token_id=tokenizer.eos_token_id,
         pad_token_id=tokenizer.pad_token_id,

@@ -7,6 +7,7 @@ Layout: ``config.json`` (``GraphWriterConfig`` + ``model_type``), ``model.safete
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 
@@ -144,12 +145,13 @@ def map_spatiallm_state_dict(state: dict[str, torch.Tensor]) -> dict[str, torch.
 def spatiallm_config(raw: dict, tokenizer) -> GraphWriterConfig:
     """A GraphWriterConfig for a SpatialLM 1.1 checkpoint directory's config.json."""
     from graphwrit3r.model.encoders import EncoderConfig, encoder_config
+    from graphwrit3r.model.encoders.config import SPLAT_IN_CHANNELS
 
     point = encoder_config("spatiallm-1.1")
     if "point_config" in raw:  # SpatialLM's Sonata kwargs; keep the ones that shape the network
         known = set(EncoderConfig.__dataclass_fields__)
         point = EncoderConfig.from_dict(point.to_dict() | {k: v for k, v in raw["point_config"].items() if k in known})
-    splat = point.to_dict() | {"in_channels": 11, "name": f"{point.name}-splat"}
+    splat = replace(point, in_channels=SPLAT_IN_CHANNELS, name=f"{point.name}-splat")
     llm = LLMConfig(
         hidden_size=raw["hidden_size"],
         intermediate_size=raw["intermediate_size"],
@@ -166,7 +168,7 @@ def spatiallm_config(raw: dict, tokenizer) -> GraphWriterConfig:
     return GraphWriterConfig(
         name="spatiallm-1.1",
         version=str(raw.get("transformers_version", "1.1")),
-        point_encoder=point.to_dict(),
+        point_encoder=point,
         splat_encoder=splat,
         llm=llm,
         eos_token_id=tokenizer.eos_token_id if tokenizer.eos_token_id is not None else 0,

@@ -102,11 +102,14 @@ class EncoderConfig:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in out.items()}
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> EncoderConfig:
+    def from_dict(cls, data: dict[str, Any], section: str = "encoder config") -> EncoderConfig:
+        """The config a checkpoint's JSON holds; ``section`` names it in the error for a key no field has."""
         known = {f.name for f in fields(cls)}
         unknown = set(data) - known
         if unknown:
-            raise EncoderInputError("bad_encoder_config", f"unknown config keys {sorted(unknown)}")
+            raise EncoderInputError(
+                "bad_encoder_config", f"unknown {section} keys {sorted(unknown)}; known: {sorted(known)}", {"section": section}
+            )
         return cls(**data)
 
     def with_in_channels(self, in_channels: int) -> EncoderConfig:

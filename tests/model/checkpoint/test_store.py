@@ -124,3 +124,28 @@ def test_config_changes_do_not_excuse_weights_missing_for_other_reasons(tiny_che
     save_file(state, str(tmp_path / "model.safetensors"))
     with pytest.raises(ValueError, match="point_proj.0.weight"):
         load_checkpoint(tmp_path, device="cpu", config_changes={"fine_tokens": True})
+
+
+def test_encoder_sections_load_typed_and_save_as_they_were_read(tiny_checkpoint, tmp_path):
+    from graphwrit3r.model.checkpoint.config import GraphWriterConfig
+    from graphwrit3r.model.encoders import EncoderConfig
+
+    raw = json.loads((tiny_checkpoint / "config.json").read_text())
+    raw.pop("model_type")
+    config = GraphWriterConfig.from_dict(raw)
+    assert isinstance(config.point_encoder, EncoderConfig) and isinstance(config.splat_encoder, EncoderConfig)
+    assert config.splat_encoder.in_channels == 11 and config.point_encoder.enc_channels == tuple(raw["point_encoder"]["enc_channels"])
+    assert json.loads(json.dumps(config.to_dict())) == raw  # the file a save writes is the file that was read
+
+
+def test_an_unknown_encoder_key_is_refused_with_its_section(tiny_checkpoint, tmp_path):
+    from graphwrit3r.model.encoders import EncoderInputError
+
+    for name in ("config.json", "model.safetensors", "tokenizer.json", "tokenizer_config.json"):
+        (tmp_path / name).write_bytes((tiny_checkpoint / name).read_bytes())
+    raw = json.loads((tmp_path / "config.json").read_text())
+    raw["splat_encoder"]["enc_depth"] = [1]  # a typo of enc_depths
+    (tmp_path / "config.json").write_text(json.dumps(raw))
+    with pytest.raises(EncoderInputError, match=r"unknown splat_encoder keys \['enc_depth'\]") as caught:
+        load_checkpoint(tmp_path)
+    assert caught.value.code == "bad_encoder_config"
