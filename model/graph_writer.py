@@ -196,7 +196,7 @@ class GraphWriter:
             graph = self._graph(scene_objects, self._relationships(results[i], given_ids[i]), options[i], request, timings, groundings[i])
             if not prepared[i].gravity.is_identity:
                 graph.frame = Frame(to_input=prepared[i].gravity.inverse().matrix())
-            data = {"graph": graph.model_dump(mode="json"), "tokens": results[i].tokens, "text": results[i].text}
+            data = {"graph": graph, "tokens": results[i].tokens, "text": results[i].text}
             yield DecodeEvent("graph", data, i)
 
     def _stream_partitioned(
@@ -269,18 +269,19 @@ class GraphWriter:
     ) -> DecodeEvent | None:
         """The event in the input frame with public ids; None for an object or edge that merging or grounding removed."""
         if event.type == "object":
-            obj = self._scene_object(BinnedObject(**event.data["object"]), scene, event.data["confidence"])
+            obj = self._scene_object(event.data["object"], scene, event.data["confidence"])
             if not merger.add(obj):
                 return None
             if grounding is not None and (obj := grounding.object(obj)) is None:
                 return None
             return DecodeEvent("object", {"object": obj.model_dump(mode="json")}, event.scene)
         if event.type == "relationship":
-            data = dict(event.data["relationship"])
+            binned = event.data["relationship"]
+            subject, obj = binned.subject, binned.object
             if given_ids is not None:
-                data["subject"] = given_ids[data["subject"]]
-                data["object"] = given_ids[data["object"]]
-            rel = merger.relationship(Relationship(**data, confidence=event.data["confidence"]))
+                subject, obj = given_ids[subject], given_ids[obj]
+            public = Relationship(subject=subject, predicate=binned.predicate, object=obj, confidence=event.data["confidence"])
+            rel = merger.relationship(public)
             if rel is not None and grounding is not None:
                 rel = grounding.relationship(rel)
             if rel is None:
@@ -362,7 +363,7 @@ class GraphWriter:
         graphs: list[SceneGraph | None] = [None] * len(requests)
         for event in self.stream_batch(requests, should_stop=should_stop):
             if event.type == "graph":
-                graphs[event.scene] = SceneGraph.model_validate(event.data["graph"])
+                graphs[event.scene] = event.data["graph"]
         return graphs
 
 

@@ -13,6 +13,9 @@ from graphwrit3r.schemas.options import GenerateOptions
 
 
 class DecodeEventLike(Protocol):
+    """A stream event: "object" / "relationship" data hold JSON (published as they are); the
+    "graph" event's ``data["graph"]`` is the ``SceneGraph`` (its JSON is accepted too)."""
+
     type: str
     data: dict[str, Any]
 

@@ -127,7 +127,7 @@ class RayModel:
             yield DecodeEvent("object", {"object": obj.model_dump(mode="json")})
         for rel in graph.relationships:
             yield DecodeEvent("relationship", {"relationship": rel.model_dump(mode="json")})
-        yield DecodeEvent("graph", {"graph": graph.model_dump(mode="json")})
+        yield DecodeEvent("graph", {"graph": graph})
 
 
 @serve.deployment(

@@ -45,9 +45,14 @@ class GenerationCancelled(RuntimeError):
 
 @dataclass
 class DecodeEvent:
-    """One thing that happened while decoding scene ``scene`` (index in the batch)."""
+    """One thing that happened while decoding scene ``scene`` (index in the batch).
 
-    type: str  # "stage" | "progress" | "object" | "relationship"
+    The decode loop's "object" and "relationship" events carry the parsed models (``BinnedObject``,
+    ``BinnedRelationship``) for the writer to place; the writer's own events carry the placed
+    elements' JSON, as the stream sends them, and its "graph" event the ``SceneGraph`` itself.
+    """
+
+    type: str  # "stage" | "progress" | "object" | "relationship" | "graph"
     data: dict
     scene: int = 0
 
@@ -237,7 +242,7 @@ class _SceneState:
                     self.result.objects.append(obj)
                     self.result.object_confidence.append(conf)
                     self.parse_pos = match.end()
-                    yield DecodeEvent("object", {"object": obj.model_dump(), "confidence": conf}, self.index)
+                    yield DecodeEvent("object", {"object": obj, "confidence": conf}, self.index)
                     continue
                 if rel_start < 0:
                     return
@@ -250,7 +255,7 @@ class _SceneState:
             self.result.relationships.append(rel)
             self.result.relationship_confidence.append(conf)
             self.parse_pos = match.end()
-            yield DecodeEvent("relationship", {"relationship": rel.model_dump(), "confidence": conf}, self.index)
+            yield DecodeEvent("relationship", {"relationship": rel, "confidence": conf}, self.index)
 
 
 def _left_pad(embeds: Sequence[torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:

@@ -132,7 +132,7 @@ def stream_partitioned(
                 chunk_tokens[event.scene] = int(event.data.get("tokens", 0))
                 yield DecodeEvent("progress", {"tokens": tokens + sum(chunk_tokens.values())}, scene)
             elif event.type == "graph":
-                graphs[chunk[event.scene]] = SceneGraph.model_validate(event.data["graph"])
+                graphs[chunk[event.scene]] = event.data["graph"]
                 chunk_tokens[event.scene] = int(event.data.get("tokens", chunk_tokens.get(event.scene, 0)))
         tokens += sum(chunk_tokens.values())
         if should_stop is not None and should_stop():
@@ -164,7 +164,7 @@ def stream_partitioned(
     )
     if not gravity.is_identity:
         graph.frame = Frame(to_input=gravity.inverse().matrix())
-    yield DecodeEvent("graph", {"graph": graph.model_dump(mode="json"), "tokens": tokens, "text": ""}, scene)
+    yield DecodeEvent("graph", {"graph": graph, "tokens": tokens, "text": ""}, scene)
 
 
 def _crops(scan: PointCloud | GaussianSplat | None, partition, margin: float) -> list:

@@ -127,6 +127,18 @@ def test_stream_event_order_and_contents(tiny_writer):
     assert {i.modality for i in graph.inputs} == {"point_cloud", "gaussians"}
 
 
+def test_the_graph_event_holds_the_graph_and_elements_are_json_once(tiny_writer):
+    """In the process the graph stays a model (serialised only at storage and the wire); the streamed
+    elements are the graph's own elements as JSON, not re-parsed copies."""
+    options = GenerateOptions(min_evidence=None, temperature=1.0, seed=4, max_objects=3, max_relationships=3, max_new_tokens=300)
+    events, data = _final(tiny_writer, point_cloud=random_room(4, n=300), options=options)
+    assert isinstance(data["graph"], SceneGraph)
+    assert [e.data["relationship"] for e in events if e.type == "relationship"] == [
+        r.model_dump(mode="json") for r in data["graph"].relationships
+    ]
+    assert all(isinstance(e.data["object"], dict) for e in events if e.type == "object")
+
+
 def test_should_stop_cancels(tiny_writer):
     with pytest.raises(GenerationCancelled):
         tiny_writer.generate(point_cloud=random_room(0, n=200), should_stop=lambda: True)

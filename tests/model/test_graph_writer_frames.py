@@ -30,9 +30,9 @@ def test_a_scan_turned_by_up_axis_records_the_way_back(tiny_writer):
     # the model saw the room z-up, so it decodes exactly what it decodes from the z-up room
     _, same = _final(tiny_writer, point_cloud=cloud, options=options | {"up_axis": "z"})
     assert data["text"] == same["text"]
-    assert "to_input" not in same["graph"]["frame"]  # a graph in the scan's own frame serialises as before
+    assert "to_input" not in same["graph"].model_dump(mode="json")["frame"]  # a graph in the scan's own frame serialises as before
     streamed = [e.data["object"] for e in events if e.type == "object"]
-    assert [o["center"] for o in streamed] == [o["center"] for o in data["graph"]["objects"]]
+    assert [o["center"] for o in streamed] == [list(o.center) for o in graph.objects]
 
 
 def test_prepare_levels_the_scan_before_wall_alignment(tiny_writer):
