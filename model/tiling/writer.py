@@ -15,12 +15,13 @@ is axis-aligned; each region's graph comes back in that turned frame, is merged 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from graphwrit3r.model.generation.decoding import DecodeEvent
+from graphwrit3r.model.generation.scene_run import SceneRequest
 from graphwrit3r.model.io.clean import take_rows
 from graphwrit3r.model.io.types import GaussianSplat, PointCloud, ScanFormatError
 from graphwrit3r.model.preprocess.upright import upright_scans
@@ -80,25 +81,29 @@ def check_floor_area(point_cloud: PointCloud | None, gaussians: GaussianSplat | 
         )
 
 
-def wants_partition(request: dict, options: GenerateOptions, limits: TilingLimits) -> bool:
+def wants_partition(request: SceneRequest | Mapping, options: GenerateOptions, limits: TilingLimits) -> bool:
     """Whether this request takes the partitioned path."""
     if options.objects is not None or options.partition is Partition.OFF:
         return False
     if options.partition in (Partition.ROOMS, Partition.TILES):
         return True
-    return max(plan_extent(request.get("point_cloud"), request.get("gaussians"), options.up_axis)) > limits.room_window_m
+    if isinstance(request, SceneRequest):
+        scans = request.point_cloud, request.gaussians
+    else:
+        scans = request.get("point_cloud"), request.get("gaussians")
+    return max(plan_extent(*scans, options.up_axis)) > limits.room_window_m
 
 
 def stream_partitioned(
-    writer, request: dict, options: GenerateOptions, limits: TilingLimits, should_stop: Callable[[], bool] | None,
-    scene: int = 0,
+    writer, request: SceneRequest, limits: TilingLimits, should_stop: Callable[[], bool] | None, scene: int = 0,
 ) -> Iterator[DecodeEvent]:
     """Events of one partitioned scan, tagged ``scene``: stages with per-room progress, the merged
     objects and relationships, then the graph."""
     started = time.perf_counter()
+    options = request.options
     yield DecodeEvent("stage", {"stage": "partition"}, scene)
-    check_floor_area(request.get("point_cloud"), request.get("gaussians"), options, limits)
-    upright = upright_scans(request.get("point_cloud"), request.get("gaussians"), options.up_axis, options.align_walls,
+    check_floor_area(request.point_cloud, request.gaussians, options, limits)
+    upright = upright_scans(request.point_cloud, request.gaussians, options.up_axis, options.align_walls,
                             seed=options.seed or 0)
     gravity, alignment = upright.gravity, upright.wall_alignment
     scans = [upright.point_cloud, upright.gaussians]
@@ -117,8 +122,7 @@ def stream_partitioned(
         )
     crops = [_crops(s, partition, config.crop_margin_m) for s in scans]
     region_options = options.model_copy(update={"partition": Partition.OFF, "align_walls": False, "up_axis": UpAxis.Z})
-    requests = [{"point_cloud": crops[0][k], "gaussians": crops[1][k], "options": region_options}
-                for k in range(len(partition.regions))]
+    requests = [SceneRequest(crops[0][k], crops[1][k], region_options) for k in range(len(partition.regions))]
     t_part = time.perf_counter()
     graphs: list[SceneGraph | None] = [None] * len(requests)
     tokens = 0
@@ -146,8 +150,6 @@ def stream_partitioned(
         yield DecodeEvent("object", {"object": obj.model_dump(mode="json")}, scene)
     for rel in merged.relationships:
         yield DecodeEvent("relationship", {"relationship": rel.model_dump(mode="json")}, scene)
-    from graphwrit3r.model.graph_writer import scan_inputs  # the writer imports this module
-
     timings = {
         "partition": (t_part - started) * 1000,
         "regions": (t_dec - t_part) * 1000,  # voxelize, encode, decode and ground every region
@@ -155,7 +157,7 @@ def stream_partitioned(
     }
     graph = SceneGraph(
         model=writer.info,
-        inputs=request.get("inputs") or scan_inputs(request.get("point_cloud"), request.get("gaussians")),
+        inputs=request.scan_inputs(),
         objects=objects,
         relationships=merged.relationships,
         rooms=rooms,

@@ -260,3 +260,31 @@ def test_relationship_ids_survive_merging_in_either_pass(tiny_writer, monkeypatc
     assert [(r.subject, r.object, r.confidence) for r in separate.relationships] == [(2, 0, 0.8)]
     assert events[-1].data["tokens"] == 49 and "relate" in separate.timings_ms
     assert events[-1].data["text"] == '{}\n{"relationships":[]}'
+
+
+def test_duplicates_are_merged_once_per_scene(tiny_writer, monkeypatch):
+    """Each decoded object meets the merger once: the stream, the relationships pass and the graph
+    share that one decision instead of merging the same objects again."""
+    import graphwrit3r.model.graph_writer as graph_writer
+    from graphwrit3r.model.generation.decoding import DecodeResult
+    from graphwrit3r.model.generation.merging import DuplicateMerger
+    from graphwrit3r.schemas import BinnedObject
+
+    chair = BinnedObject(id=0, label="chair", center=(100, 100, 20), size=(20, 20, 36), yaw=0)
+    table = BinnedObject(id=2, label="table", center=(160, 100, 16), size=(40, 24, 32), yaw=0)
+    decoded = [chair, chair.model_copy(update={"id": 1}), table]
+
+    def scripted_decode(llm, gtok, requests, **kwargs):
+        for i, request in enumerate(requests):
+            if request.given_objects is None:
+                yield i, DecodeResult(decoded, [1.0] * 3, [], [], tokens=40, text="{}")
+            else:
+                yield i, DecodeResult(list(request.given_objects), [1.0, 1.0], [], [], tokens=9, text="]}")
+
+    seen = []
+    add = DuplicateMerger.add
+    monkeypatch.setattr(DuplicateMerger, "add", lambda self, obj: seen.append(obj.id) or add(self, obj))
+    monkeypatch.setattr(graph_writer, "decode", scripted_decode)
+    graph = tiny_writer.generate(point_cloud=random_room(0, n=300), options={"align_walls": False, "min_evidence": None})
+    assert [o.id for o in graph.objects] == [0, 2]
+    assert seen == [0, 1, 2]
