@@ -265,7 +265,7 @@ class JobService:
 
         The same key with another request (``fingerprint``) is refused with 422 ``idempotency_key_reused``.
         """
-        job = JobRecord(id=job_id, options=options.model_dump(mode="json", exclude_unset=True), files=files)
+        job = JobRecord(id=job_id, options=options, files=files)
         self._refuse_if_full()
         hit = self.storage.insert_job(job, idempotency_key, fingerprint)
         if hit is not None:
@@ -466,7 +466,7 @@ class JobService:
         for event in model.stream(
             point_cloud=scans.point_cloud,
             gaussians=scans.gaussians,
-            options=GenerateOptions.model_validate(job.options),
+            options=job.options,
             inputs=scans.inputs,
             should_stop=should_stop,
         ):
@@ -546,7 +546,7 @@ class JobService:
         try:
             graphs = batch_generate([
                 {"point_cloud": s.point_cloud, "gaussians": s.gaussians, "inputs": s.inputs,
-                 "options": GenerateOptions.model_validate(j.options)}
+                 "options": j.options}
                 for j, s in ready
             ], should_stop=lambda: any(stop() for stop in stops))
             if len(graphs) != len(ready):

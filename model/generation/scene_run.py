@@ -50,13 +50,20 @@ class SceneRequest:
 
     @classmethod
     def of(cls, request: SceneRequest | Mapping[str, Any]) -> SceneRequest:
-        """The writer's edge: a request mapping (``point_cloud``, ``gaussians``, ``options``, ``inputs``) typed."""
+        """The writer's edge: a request mapping (``point_cloud``, ``gaussians``, ``options``, ``inputs``) typed.
+
+        Options that arrive as a ``GenerateOptions`` were validated where they entered (the route, the
+        CLI) and are taken as they are; a dict from a Python caller is validated here.
+        """
         if isinstance(request, SceneRequest):
             return request
+        options = request.get("options")
+        if not isinstance(options, GenerateOptions):
+            options = GenerateOptions.model_validate(options or {})
         return cls(
             point_cloud=request.get("point_cloud"),
             gaussians=request.get("gaussians"),
-            options=GenerateOptions.model_validate(request.get("options") or {}),
+            options=options,
             inputs=request.get("inputs"),
         )
 

@@ -9,10 +9,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
-from typing import Any, Literal, Protocol
+from typing import Literal, Protocol
 
 from graphwrit3r.schemas.api import ErrorInfo, Job, JobStatus, SceneGraphSummary
 from graphwrit3r.schemas.graph import SceneGraph
+from graphwrit3r.schemas.options import GenerateOptions
 
 GraphSource = Literal["inference", "import"]
 
@@ -37,7 +38,7 @@ class JobRecord:
 
     id: str
     status: JobStatus = JobStatus.QUEUED
-    options: dict[str, Any] = field(default_factory=dict)
+    options: GenerateOptions = field(default_factory=GenerateOptions)  # validated once, by the route; JSON only in the row
     files: list[UploadedFile] = field(default_factory=list)
     stage: str | None = None
     progress: dict[str, int] = field(default_factory=dict)

@@ -9,6 +9,7 @@ import orjson
 
 from graphwrit3r.schemas.api import ErrorInfo, JobStatus, SceneGraphSummary
 from graphwrit3r.schemas.graph import ModelInfo, SceneGraph
+from graphwrit3r.schemas.options import GenerateOptions
 
 from .base import JobRecord, UploadedFile, utc_now
 
@@ -29,7 +30,7 @@ def encode_job(job: JobRecord) -> bytes:
     return orjson.dumps(
         {
             "status": job.status.value,
-            "options": job.options,
+            "options": job.options.model_dump(mode="json", exclude_unset=True),  # as the client set them
             "files": [asdict(f) for f in job.files],
             "stage": job.stage,
             "progress": job.progress,
@@ -48,7 +49,7 @@ def decode_job(job_id: str, body: bytes) -> JobRecord:
     return JobRecord(
         id=job_id,
         status=JobStatus(data["status"]),
-        options=data["options"],
+        options=GenerateOptions.model_validate(data["options"]),
         files=[UploadedFile(**f) for f in data["files"]],
         stage=data["stage"],
         progress=data["progress"],

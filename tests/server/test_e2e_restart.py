@@ -14,6 +14,7 @@ import orjson
 
 from graphwrit3r.schemas.api import JobStatus
 from graphwrit3r.schemas.graph import SceneGraph, SceneObject
+from graphwrit3r.schemas.options import GenerateOptions
 from graphwrit3r.server.storage import JobRecord, SQLiteStorage, UploadedFile
 
 OPTIONS = {"max_objects": 2, "max_relationships": 2, "max_new_tokens": 96, "seed": 0}
@@ -22,7 +23,7 @@ OPTIONS = {"max_objects": 2, "max_relationships": 2, "max_new_tokens": 96, "seed
 def _left_behind(data_dir, scan, job_id: str, status: JobStatus, attempts: int, minutes_ago: int) -> JobRecord:
     path = data_dir / "uploads" / f"{job_id}-point_cloud.ply"
     shutil.copy(scan, path)
-    return JobRecord(id=job_id, status=status, attempts=attempts, options=OPTIONS,
+    return JobRecord(id=job_id, status=status, attempts=attempts, options=GenerateOptions(**OPTIONS),
                      files=[UploadedFile("point_cloud", str(path), "room.ply", path.stat().st_size)],
                      created_at=datetime.now(UTC) - timedelta(minutes=minutes_ago))
 

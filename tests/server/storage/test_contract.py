@@ -8,6 +8,7 @@ import time
 
 from graphwrit3r.schemas.api import ErrorInfo, JobStatus
 from graphwrit3r.schemas.graph import Relationship, SceneGraph, SceneObject
+from graphwrit3r.schemas.options import GenerateOptions
 from graphwrit3r.server.storage import JobRecord, UploadedFile
 
 
@@ -40,7 +41,7 @@ def test_graphs_round_trip_and_paginate_newest_first(open_store):
 
 def test_jobs_round_trip_and_survive_reopen(open_store):
     storage = open_store()
-    job = JobRecord(id="j1", options={"max_objects": 3},
+    job = JobRecord(id="j1", options=GenerateOptions(max_objects=3),
                     files=[UploadedFile("gaussians", "/x/j1-gaussians.spz", "scan.spz", 123)])
     storage.put_job(job)
     job.status, job.attempts, job.progress = JobStatus.FAILED, 1, {"tokens": 7}
@@ -51,6 +52,7 @@ def test_jobs_round_trip_and_survive_reopen(open_store):
     reopened = open_store()
     loaded = reopened.get_job("j1")
     assert loaded == job
+    assert isinstance(loaded.options, GenerateOptions) and loaded.options.model_fields_set == {"max_objects"}
     assert [j.id for j in reopened.jobs_with_status([JobStatus.QUEUED])] == ["j2"]
     assert reopened.count_jobs([JobStatus.QUEUED, JobStatus.FAILED]) == 2
     assert reopened.get_job("missing") is None
