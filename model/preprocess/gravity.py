@@ -7,13 +7,29 @@ or ``-y`` (an exact quarter turn), or ``auto``: the direction is measured from t
 
 How ``auto`` measures it: surface normals from local PCA of a sample of the points; the three
 dominant orthogonal normal directions (floor/ceiling and the two wall directions of a Manhattan
-room, found by voting on the sphere); then which of them is vertical. A room is less tall than
-wide, so an axis clearly shorter than the other two (trimmed extents) is up; its sign puts the
-mass low (floor and furniture sit at the bottom, ceilings are often unscanned). The file's own z
-is kept whenever it already looks like gravity (a room-height extent with the mass at its low
-end) or nothing else is clearly better, so ``auto`` leaves z-up rooms as they are. The result is
-a quarter turn about the origin (exact, for y-up / y-down files) followed by the small turn that
-levels the floor about the scan's centre; tilts below ``MIN_TILT_DEG`` are left alone.
+room, found by voting on the sphere); then which of them is vertical. Extents and mass skews
+cannot tell a floor from a wall in every room (a hallway or a bathroom is narrower than it is
+tall, an unscanned wall or a corridor skews the mass sideways), and a wrong vertical costs every
+box, so the decision is conservative and only ever picks the file's z or its y (the axes files are
+written with):
+
+* the file's y is up when the file's z spans more than a storey (``KEEP_Z_MAX_M``) and y spans a
+  room's height (at most ``MAX_ROOM_HEIGHT_M``);
+* or, when both could be a room's height, when y spans ``MIN_ROOM_HEIGHT_M`` to
+  ``MAX_ROOM_HEIGHT_M`` with its mass clearly at one end (``Y_SKEW``) and z's mass spread evenly
+  (``Z_EVEN_SKEW``, at most a third of y's): furniture stands on the floor, so along gravity the
+  mass lies low; in generated z-up rooms with scan artifacts it lies low along z by 0.046 or more
+  (``bench/eval_up_axis.py``), so a z-up room needs an even z and a strongly skewed y to turn;
+* otherwise the file's z is kept (up to a levelled tilt, never flipped), also for scans that show
+  no room (too few flat surfaces, an object, outdoor ground), where the file's frame is kept.
+
+The y sign puts the mass low (floor and furniture sit at the bottom, ceilings are often
+unscanned), y down when the mass says nothing (camera frames). A y-up or y-down room that is at
+most ``KEEP_Z_MAX_M`` deep along the file's z with its furniture spread evenly along that depth is
+kept as it is (the ``z`` behaviour): pass ``up_axis`` explicitly for those. The result is a quarter
+turn about the origin (exact, for y-up / y-down files) followed by the small turn that levels the
+floor about the scan's centre; tilts below ``MIN_TILT_DEG`` are left alone, so an untilted z-up
+room stays exactly as it was.
 """
 
 from __future__ import annotations
@@ -38,16 +54,18 @@ VOTE_DIRECTIONS = 2_000  # a hemisphere of directions, about 2.5 degrees apart
 MAX_VOTERS = 4_000  # the vote only finds the peaks; refining them uses every normal
 TRIM_PERCENT = 1.0  # extents between the 1st and 99th percentiles: strays do not stretch them
 INNER_MARGIN_M = 0.15  # the inner-mass skew leaves out the planes at both ends
-CLEARLY_SHORTER = 0.85  # an axis this much shorter than the next is the room's height
-MAX_ROOM_HEIGHT_M = 3.5  # the file's z is kept when it spans at most this with the mass low...
-KEEP_Z_SKEW = -0.1  # ...at least this low (mean position below the middle, in extent units)
-SWITCH_SKEW = 0.1  # without a clearly shorter axis, another axis needs a skew this strong
+KEEP_Z_MAX_M = 4.0  # the file's z is kept when it spans at most this (one storey, strays included)
+MAX_ROOM_HEIGHT_M = 3.5  # the file's y can only be up when it spans at most this
+MIN_ROOM_HEIGHT_M = 2.2  # ...and, when z could be a storey too, at least this
+Y_SKEW = 0.10  # ...with its mass at least this far towards one end (extent units)
+Z_EVEN_SKEW = 0.03  # ...and z's mass at most this far from its middle (and at most a third of y's)
+Z_EVEN_RATIO = 3.0
 SIGN_SKEW = 0.02  # below this the skew says nothing about which end is the floor
 MIN_TILT_DEG = 0.5
-MAX_TILT_DEG = 20.0
+MAX_TILT_DEG = 5.0  # a scan tilted more than this is not levelled (a wall a few degrees off a file axis is no tilt)
 MIN_SPLAT_OPACITY = 0.5
-# where a sign cannot be measured: the file's +z first, then y down (camera frames)
-SIGN_PRIOR = np.array([0.0, -0.3, 1.0])
+# where a sign cannot be measured on the file's y: y down (camera frames)
+Y_SIGN_PRIOR = -1.0
 
 FILE_UP: dict[UpAxis, np.ndarray] = {
     UpAxis.Z: np.array([0.0, 0.0, 1.0]),
@@ -109,7 +127,8 @@ def turn_to_z(up: np.ndarray) -> np.ndarray:
 
 
 def estimate_up(xyz: np.ndarray) -> UpEstimate | None:
-    """Up from a sample of scan positions [N, 3]; None when the scan shows too few flat surfaces."""
+    """Up from a sample of scan positions [N, 3]; None when the scan shows too few flat surfaces
+    or no axis is clearly the vertical (the file's frame is then kept)."""
     normals = planar_normals(xyz)
     if normals is None:
         return None
@@ -119,7 +138,13 @@ def estimate_up(xyz: np.ndarray) -> UpEstimate | None:
     for i, axis in enumerate(axes):
         extents[i], skews[i] = _extent_and_skew(xyz @ axis)
     chosen = _vertical_axis(axes, extents, skews)
-    sign = _up_sign(axes[chosen], skews[chosen], keep_file_z=chosen == int(np.argmax(np.abs(axes[:, 2]))))
+    if chosen is None:
+        return None
+    file_z = int(np.argmax(np.abs(axes[:, 2])))
+    if chosen == file_z:
+        sign = math.copysign(1.0, axes[chosen, 2])  # the file's +z, never flipped
+    else:
+        sign = _mass_low_sign(axes[chosen], skews[chosen])
     return UpEstimate(sign * axes[chosen], axes, extents, skews, chosen)
 
 
@@ -188,29 +213,31 @@ def _extent_and_skew(h: np.ndarray) -> tuple[float, float]:
     return extent, skew
 
 
-def _vertical_axis(axes: np.ndarray, extents: np.ndarray, skews: np.ndarray) -> int:
-    """Which axis is vertical: the file's z when it already looks like gravity, else a clearly
-    shorter axis, else one with a strong mass skew, else the file's z."""
+def _vertical_axis(axes: np.ndarray, extents: np.ndarray, skews: np.ndarray) -> int | None:
+    """Which axis is vertical: the file's y (within ``MAX_TILT_DEG``) when the rules of the module
+    docstring say so, else the file's z when it could be a storey's height, else None (undecided)."""
     file_z = int(np.argmax(np.abs(axes[:, 2])))
-    if extents[file_z] <= MAX_ROOM_HEIGHT_M and skews[file_z] * math.copysign(1.0, axes[file_z, 2]) <= KEEP_Z_SKEW:
-        return file_z
-    order = np.argsort(extents)
-    if extents[order[0]] < CLEARLY_SHORTER * extents[order[1]]:
-        return int(order[0])
-    strongest = int(np.argmax(np.abs(skews)))
-    if abs(skews[strongest]) >= SWITCH_SKEW and abs(skews[strongest]) > 2 * abs(skews[file_z]):
-        return strongest
+    near_y = math.cos(math.radians(MAX_TILT_DEG))
+    candidates = [i for i in range(3) if i != file_z and abs(axes[i, 1]) >= near_y]
+    file_y = candidates[0] if len(candidates) == 1 else None
+    if extents[file_z] > KEEP_Z_MAX_M:
+        return file_y if file_y is not None and extents[file_y] <= MAX_ROOM_HEIGHT_M else None
+    if file_y is not None and _y_clearly_up(extents[file_y], abs(skews[file_y]), abs(skews[file_z])):
+        return file_y
     return file_z
 
 
-def _up_sign(axis: np.ndarray, skew: float, keep_file_z: bool) -> float:
-    """+1 when ``axis`` points up: the mass lies at its low end. The file's z keeps its sign unless
-    the mass clearly lies at its top."""
-    prior = 1.0 if axis @ SIGN_PRIOR >= 0 else -1.0
-    if keep_file_z:
-        return -prior if skew * prior >= SWITCH_SKEW else prior
+def _y_clearly_up(y_extent: float, y_skew: float, z_skew: float) -> bool:
+    """Both axes could be a room's height: y wins only with its mass at one end and z's even."""
+    return (MIN_ROOM_HEIGHT_M <= y_extent <= MAX_ROOM_HEIGHT_M and y_skew >= Y_SKEW
+            and z_skew <= Z_EVEN_SKEW and y_skew >= Z_EVEN_RATIO * z_skew)
+
+
+def _mass_low_sign(axis: np.ndarray, skew: float) -> float:
+    """+1 when ``axis`` points up: the mass lies at its low end; the camera-frame prior (y down)
+    when the skew is too weak to say."""
     if abs(skew) < SIGN_SKEW:
-        return prior
+        return 1.0 if axis[1] * Y_SIGN_PRIOR >= 0 else -1.0
     return -1.0 if skew > 0 else 1.0
 
 

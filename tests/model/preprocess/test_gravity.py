@@ -8,7 +8,7 @@ from scipy.spatial.transform import Rotation
 
 from graphwrit3r.model.evaluation.robustness.conditions import Y_DOWN_FILE, Y_UP_FILE
 from graphwrit3r.model.io.types import PointCloud
-from graphwrit3r.model.preprocess.gravity import estimate_up, scan_gravity, turn_to_z
+from graphwrit3r.model.preprocess.gravity import _vertical_axis, estimate_up, scan_gravity, turn_to_z
 from graphwrit3r.model.preprocess.rigid import RigidTransform
 from graphwrit3r.model.synth import SynthConfig, generate_scene, scene_seed
 from graphwrit3r.schemas import UpAxis
@@ -73,3 +73,38 @@ def test_too_few_flat_points_means_no_estimate():
     assert estimate_up(rng.normal(size=(100, 3))) is None
     blob = PointCloud(xyz=rng.normal(size=(3000, 3)).astype(np.float32), rgb=np.zeros((3000, 3), np.float32))
     assert scan_gravity(blob, None, UpAxis.AUTO).is_identity  # noise has no planes: the file's z is kept
+
+
+FILE_AXES = np.eye(3)  # Manhattan axes along the file's x, y, z
+
+
+def test_a_file_z_that_could_be_a_storey_is_kept_when_y_is_not_clearly_up():
+    assert _vertical_axis(FILE_AXES, np.array([5.0, 2.8, 3.0]), np.array([0.3, 0.3, -0.05])) == 2  # z's mass low: a z-up room
+    assert _vertical_axis(FILE_AXES, np.array([5.0, 2.8, 2.0]), np.array([0.3, 0.05, 0.02])) == 2  # y's mass not at one end
+    assert _vertical_axis(FILE_AXES, np.array([5.0, 4.5, 2.0]), np.array([0.3, 0.3, 0.0])) == 2  # y taller than a room
+    assert _vertical_axis(FILE_AXES, np.array([5.0, 1.5, 3.0]), np.array([0.3, 0.3, 0.0])) == 2  # y lower than a room
+
+
+def test_y_is_up_when_z_is_deeper_than_a_storey_or_when_only_y_looks_like_gravity():
+    assert _vertical_axis(FILE_AXES, np.array([5.0, 2.8, 6.0]), np.array([0.0, 0.0, 0.0])) == 1
+    assert _vertical_axis(FILE_AXES, np.array([5.0, 2.8, 2.0]), np.array([0.3, -0.2, 0.01])) == 1
+    assert _vertical_axis(FILE_AXES, np.array([5.0, 3.8, 6.0]), np.array([0.0, 0.0, 0.0])) is None  # neither: keep the file
+
+
+def test_a_room_rotated_off_the_file_y_has_no_y_candidate():
+    c, s = math.cos(math.radians(30)), math.sin(math.radians(30))
+    axes = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+    assert _vertical_axis(axes, np.array([5.0, 2.8, 2.0]), np.array([0.3, -0.3, 0.0])) == 2
+    assert _vertical_axis(axes, np.array([5.0, 2.8, 6.0]), np.array([0.3, -0.3, 0.0])) is None
+
+
+@pytest.mark.parametrize("room_type", ["hallway", "bathroom"])
+def test_auto_keeps_z_up_rooms_with_scan_artifacts_on_z(room_type):
+    """Narrow rooms with strays, unscanned walls and corridors: z stays up (a tilt may be levelled)."""
+    config = SynthConfig.preset("v3", scan_artifact_strength=1.0, make_gaussians=False, room_types=[room_type],
+                                min_points=8_000, max_points=12_000)
+    for index in range(2):
+        cloud = generate_scene(scene_seed("test", 1000 + index), config).point_cloud
+        gravity = scan_gravity(cloud, None, UpAxis.AUTO)
+        up = gravity.rotation @ np.array([0.0, 0.0, 1.0])
+        assert math.degrees(math.acos(min(1.0, float(up[2])))) <= 5.0
