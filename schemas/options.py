@@ -116,12 +116,17 @@ class GenerateOptions(BaseModel):
         ),
     )
     up_axis: UpAxis = Field(
-        default=UpAxis.Z,
+        default=UpAxis.AUTO,
         description=(
             "Which axis of the scan points up: z (used as is), y (many mesh tools), -y (COLMAP and most"
-            " splat captures), or auto: measured from the floor and walls, which also levels a tilt of a"
-            " degree or more. Unless z, the scan is first turned so gravity points along -z; the graph is"
-            " in that turned frame (z up, as always) and its frame.to_input says how to get back to the file's."
+            " splat captures), or auto (default): measured from the floor and walls, choosing only between"
+            " the file's z and its y. auto keeps the file's z (levelling a tilt of 0.5-5 degrees) unless the"
+            " file's y spans a room's height (up to 3.5 m) and either z spans more than a storey (4 m) or the"
+            " mass lies clearly low along y and evenly along z; scans that show no room keep the file's frame."
+            " A y-up or y-down room that auto cannot tell from a z-up one is kept as it is: pass y or -y for"
+            " those. Unless the scan is used as is, it is first turned so gravity points along -z; the graph"
+            " is in that turned frame (z up, as always) and its frame.to_input says how to get back to the"
+            " file's."
         ),
     )
     relation_pass: RelationPass = Field(

@@ -25,8 +25,8 @@ written with):
 
 The y sign puts the mass low (floor and furniture sit at the bottom, ceilings are often
 unscanned), y down when the mass says nothing (camera frames). A y-up or y-down room that is at
-most ``KEEP_Z_MAX_M`` deep along the file's z with its furniture spread evenly along that depth is
-kept as it is (the ``z`` behaviour): pass ``up_axis`` explicitly for those. The result is a quarter
+most ``KEEP_Z_MAX_M`` deep along the file's z without its mass clearly low along y and even along z
+is kept as it is (the ``z`` behaviour): pass ``up_axis`` explicitly for those. The result is a quarter
 turn about the origin (exact, for y-up / y-down files) followed by the small turn that levels the
 floor about the scan's centre; tilts below ``MIN_TILT_DEG`` are left alone, so an untilted z-up
 room stays exactly as it was.
