@@ -16,7 +16,6 @@ from dataclasses import dataclass, field
 
 import llguidance
 import llguidance.hf
-import llguidance.torch
 import numpy as np
 import torch
 from transformers import DynamicCache
@@ -94,12 +93,18 @@ class GrammarTokenizer:
 
 class MaskBuffers:
     """Token masks of a batch, allocated once: llguidance writes each row's bitmask in place and
-    ``allowed`` unpacks it into a bool view without a per-step allocation of its own."""
+    ``allowed`` unpacks it into a bool view without a per-step allocation of its own.
+
+    The matcher writes through a raw pointer rather than ``llguidance.torch``: that module compiles
+    a kernel with ``torch.compile`` at import, which pulls in inductor (about a second of cold start).
+    """
 
     def __init__(self, batch: int, gtok: GrammarTokenizer) -> None:
         self.vocab = gtok.vocab_size
-        self.bitmask = llguidance.torch.allocate_token_bitmask(batch, self.vocab)
-        words = self.bitmask.shape[1]
+        words = (self.vocab + 31) // 32
+        self.bitmask = torch.full((batch, words), -1, dtype=torch.int32)
+        self._row_ptr = [self.bitmask[row].data_ptr() for row in range(batch)]
+        self._row_bytes = words * 4
         self._bit = (torch.ones(32, dtype=torch.int64) << torch.arange(32)).to(torch.int32)  # bit 31 wraps: fine for &
         self._bits = torch.empty((batch, words, 32), dtype=torch.int32)
         self._allowed = torch.empty((batch, words * 32), dtype=torch.bool)
@@ -108,7 +113,7 @@ class MaskBuffers:
 
     def allowed(self, row: int, matcher: llguidance.LLMatcher) -> torch.Tensor:
         """Bool [vocab] view: the tokens ``matcher`` allows now (valid until the next call for ``row``)."""
-        llguidance.torch.fill_next_token_bitmask(matcher, self.bitmask, row)
+        matcher.unsafe_compute_mask_ptr(self._row_ptr[row], self._row_bytes)
         bits = self._bits[row]
         torch.bitwise_and(self.bitmask[row, :, None], self._bit, out=bits)
         allowed = self._allowed[row]
