@@ -8,10 +8,15 @@
 * cold start: a fresh interpreter reads the room from a PLY, imports ``graphwrit3r.model``,
   loads the model and answers the first request (best of ``--cold-rounds``), against a fresh
   ``python -c "import torch"`` in the same rounds: what a server start costs beyond torch itself.
+* server start: a real ``graphwrit3r serve`` process (which loads and warms the model once before
+  ``/readyz`` says ready), then the same room uploaded twice: seconds to ready, first-request
+  latency and second-request latency (best of ``--server-rounds``), against the same bare
+  ``import torch`` in the same rounds. A first request much slower than the second is warm-up
+  the server failed to do.
 
 Why these baselines: the machine is shared, so only ratios measured in the same run say anything.
 
-    python bench/bench_e2e.py [--model DIR] [--points 100000] [--rounds 3] [--cold-rounds 2]
+    python bench/bench_e2e.py [--model DIR] [--points 100000] [--rounds 3] [--cold-rounds 2] [--server-rounds 1]
     python bench/bench_e2e.py --tiny   # tiny random model, small room: the code path in seconds
 
 Prints a table and writes ``bench_e2e.json`` under ``--out`` (default ``bench/results``).
@@ -33,6 +38,8 @@ from pathlib import Path
 import torch
 from timing import best_of_turned
 
+from graphwrit3r.clients.local_server import LocalServer
+from graphwrit3r.clients.sync_client import GraphWriterClient
 from graphwrit3r.model import GraphWriter
 from graphwrit3r.model.checkpoint.store import default_model_dir
 from graphwrit3r.model.io import write_point_cloud_ply
@@ -51,6 +58,8 @@ t0 = time.perf_counter()
 import torch
 torch.set_num_threads(int(sys.argv[3]))
 t_torch = time.perf_counter()
+from graphwrit3r.clients.local_server import LocalServer
+from graphwrit3r.clients.sync_client import GraphWriterClient
 from graphwrit3r.model import GraphWriter
 from graphwrit3r.model.io import read_point_cloud
 from graphwrit3r.schemas import GenerateOptions
@@ -139,6 +148,30 @@ def cold_start(directory: str, ply: Path, threads: int, max_new_tokens: int, rou
     return {"seconds": best, "stages_s": fastest}
 
 
+def server_start(directory: str, ply: Path, threads: int, options: GenerateOptions, rounds: int) -> dict:
+    """A real server process: seconds to ready, then the first and second request, against ``import torch``."""
+    parts: list[dict[str, float]] = []
+
+    def serve_twice():
+        started = time.perf_counter()
+        with LocalServer(directory, threads=threads, ready_timeout_s=1800.0) as server:
+            ready = time.perf_counter()
+            latencies = []
+            with GraphWriterClient(server.url) as client:
+                for _ in range(2):
+                    t = time.perf_counter()
+                    client.generate_blocking(point_cloud=ply, options=options)
+                    latencies.append(time.perf_counter() - t)
+        parts.append({"ready": ready - started, "first_request": latencies[0], "second_request": latencies[1]})
+
+    def torch_only():
+        subprocess.run([sys.executable, "-c", "import torch"], check=True, timeout=600)
+
+    best, _ = best_of_turned({"python -c 'import torch'": torch_only, "server": serve_twice}, rounds)
+    return {"import_torch": best["python -c 'import torch'"],
+            **{k: min(p[k] for p in parts) for k in parts[0]}}
+
+
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--model")
@@ -146,6 +179,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--points", type=int, default=100_000)
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--cold-rounds", type=int, default=2, help="0 skips the cold start")
+    parser.add_argument("--server-rounds", type=int, default=1, help="0 skips the server start")
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--max-new-tokens", type=int, default=2048)
     parser.add_argument("--out", type=Path, default=RESULTS)
@@ -158,13 +192,16 @@ def main(argv: list[str] | None = None) -> dict:
         writer = GraphWriter.from_pretrained(directory, device="cpu")
         writer.warmup()
         warm = warm_room(writer, cloud, options, args.rounds)
-        cold = None
+        cold = served = None
+        ply = Path(tmp) / "room.ply"
+        write_point_cloud_ply(ply, cloud)
         if args.cold_rounds:
-            ply = Path(tmp) / "room.ply"
-            write_point_cloud_ply(ply, cloud)
             cold = cold_start(directory, ply, args.threads, args.max_new_tokens, args.cold_rounds)
+        if args.server_rounds:
+            served = server_start(directory, ply, args.threads, options, args.server_rounds)
     report = {"points": len(cloud), "model": writer.info.name, "rounds": args.rounds, "threads": args.threads,
-              "warm": warm, "cold": cold, "target_seconds": TARGET_SECONDS,
+              "warm": warm, "cold": cold, "server": served,
+              "target_seconds": TARGET_SECONDS,
               "machine": {"python": platform.python_version(), "torch": torch.__version__,
                           "cpus": os.cpu_count(), "load_average": os.getloadavg()}}
     print_report(report)
@@ -195,6 +232,11 @@ def print_report(report: dict) -> None:
         print(f"cold start: fresh process to first graph {first:.2f} s vs python -c 'import torch' {torch_s:.2f} s "
               f"({first / torch_s:.1f}x)")
         print("  fastest parts, s: " + ", ".join(f"{k} {v:.2f}" for k, v in cold["stages_s"].items()))
+    served = report["server"]
+    if served:
+        print(f"server: ready {served['ready']:.2f} s after spawn (python -c 'import torch' {served['import_torch']:.2f} s, "
+              f"{served['ready'] / served['import_torch']:.1f}x); first request {served['first_request']:.2f} s, "
+              f"second {served['second_request']:.2f} s ({served['first_request'] / served['second_request']:.2f}x)")
 
 
 if __name__ == "__main__":

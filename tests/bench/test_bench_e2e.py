@@ -5,9 +5,9 @@ from __future__ import annotations
 import json
 
 
-def test_bench_e2e_tiny_times_warm_room_and_cold_start(tmp_path, load_bench):
+def test_bench_e2e_tiny_times_warm_room_cold_start_and_server_start(tmp_path, load_bench):
     module = load_bench("bench_e2e")
-    report = module.main(["--tiny", "--points", "3000", "--rounds", "1", "--cold-rounds", "1",
+    report = module.main(["--tiny", "--points", "3000", "--rounds", "1", "--cold-rounds", "1", "--server-rounds", "1",
                           "--max-new-tokens", "64", "--out", str(tmp_path)])
     written = json.loads((tmp_path / "bench_e2e.json").read_text())
     assert 0 < written["points"] <= 3000 and written["model"] == report["model"]
@@ -19,3 +19,6 @@ def test_bench_e2e_tiny_times_warm_room_and_cold_start(tmp_path, load_bench):
     assert set(cold["seconds"]) == {"python -c 'import torch'", "first request"}
     assert all(s > 0 for s in cold["seconds"].values())
     assert set(cold["stages_s"]) == {"import_torch", "import_graphwrit3r_model", "from_pretrained", "first_generate"}
+    served = written["server"]
+    assert set(served) == {"import_torch", "ready", "first_request", "second_request"}
+    assert all(s > 0 for s in served.values())
