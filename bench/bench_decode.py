@@ -1,11 +1,13 @@
 """Decode benchmark: tokens per scene, prefill, decode ms/token with vs without the grammar, stages, batching.
 
-Usage: ``python bench/bench_decode.py [--model DIR] [--scenes 4] [--skip-qwen] [--qwen-tokens 48]``.
+Usage: ``python bench/bench_decode.py [--model DIR] [--scenes 4] [--skip-qwen] [--qwen-tokens 48]``;
+``--grammar-only`` (the grammar overhead alone) and ``--loops-only`` (it and the loop comparison) are quicker.
 Without ``--model`` it uses the bundled default checkpoint, or a tiny random one when none is bundled.
 
 * grammar overhead: the same token sequence is replayed through the LLM with the same forward
-  widths (teacher-forced, no grammar, no sampling); (constrained − replay) / replay is the cost of
-  llguidance masks, sampling and parsing (target ≤ 5 %).
+  widths, cache size and threads (teacher-forced, no grammar, no sampling); both runs include the
+  prefill and run in the same rounds, the order turned each round (``--rounds``, best of);
+  constrained / replay − 1 is the cost of llguidance masks, sampling and parsing (target ≤ 5 %).
 * batching: scenes/s for the same 4 and 8 scenes decoded as one batch (``generate_batch``) against
   one by one. (Comparing against batch 1 on the first scene alone said more about that scene's
   length than about batching: a batch runs until its longest graph is done.)
@@ -36,7 +38,6 @@ from types import ModuleType
 import numpy as np
 import torch
 from timing import best_of_turned, sample_rooms
-from transformers import DynamicCache
 
 from graphwrit3r.model import GraphWriter
 from graphwrit3r.model.checkpoint.store import default_model_dir
@@ -47,10 +48,10 @@ from graphwrit3r.schemas import GenerateOptions
 RESULTS = Path(__file__).resolve().parent / "results" / "bench_decode.json"
 
 
-def load_writer(model: str | None) -> GraphWriter:
+def load_writer(model: str | None, tiny: bool = False) -> GraphWriter:
     if model:
         return GraphWriter.from_pretrained(model, device="cpu")
-    if (default_model_dir() / "config.json").exists():
+    if not tiny and (default_model_dir() / "config.json").exists():
         return GraphWriter.from_pretrained(None, device="cpu")
     from graphwrit3r.model.checkpoint.factory import make_random_checkpoint
 
@@ -83,18 +84,23 @@ def old_decoding(ref: str = OLD_LOOP_REF) -> ModuleType:
     return module
 
 
-@torch.inference_mode()
-def replay(llm, prompt: torch.Tensor, widths: list[int], tokens: list[int]) -> float:
-    """Seconds for prefill + the same forwards as the constrained run, without grammar or sampling.
+def forward_capacity(prompt_tokens: int, options: GenerateOptions) -> int:
+    """The static cache size the loop allocates for one scene, so the replay's cache is the same."""
+    return prompt_tokens + min(options.max_new_tokens, 1024) + 64
 
-    Through the same static-KV forward and thread setting as the loop, so the difference is the grammar's.
+
+@torch.inference_mode()
+def replay(llm, prompt: torch.Tensor, widths: list[int], tokens: list[int], capacity: int) -> None:
+    """Prefill + the same forwards as the constrained run, without grammar or sampling.
+
+    Through the same static-KV forward, cache size and thread setting as the loop, so the
+    difference is the grammar's (masks, sampling, forced-token search, parsing).
     """
     threads = decode_threads(llm)
     before = torch.get_num_threads()
     torch.set_num_threads(threads or before)
     try:
-        start = time.perf_counter()
-        forward = StaticKVDecoder(llm, 1, prompt.shape[0] + sum(widths) + 64)
+        forward = StaticKVDecoder(llm, 1, capacity)
         forward.forward(torch.arange(prompt.shape[0])[None], None, inputs_embeds=prompt[None])
         pos = prompt.shape[0]
         k = 0
@@ -104,19 +110,27 @@ def replay(llm, prompt: torch.Tensor, widths: list[int], tokens: list[int]) -> f
             torch.argmax(logits[0])
             pos += w
             k += w
-        return time.perf_counter() - start
     finally:
         torch.set_num_threads(before)
 
 
-def constrained_run(writer: GraphWriter, scene, options: GenerateOptions) -> dict:
-    """One scene through our loop, recording forward widths so the replay can mirror it."""
+def constrained(writer: GraphWriter, prompt: torch.Tensor, options: GenerateOptions):
+    """One scene through our loop (prefill included); its DecodeResult."""
+    result = None
+    for item in decode(writer.model.llm, writer.grammar_tokenizer, [DecodeRequest(prompt, options)],
+                       pad_token_id=writer.config.pad_token_id):
+        if isinstance(item, tuple):
+            result = item[1]
+    return result
+
+
+def record_run(writer: GraphWriter, scene, options: GenerateOptions) -> dict:
+    """One scene's prompt, and the forward widths and tokens of its constrained decode, for the replay."""
     prepared = writer.prepare(scene.point_cloud, None)
     with torch.inference_mode():
         enc = writer.model.encode([prepared])[0]
         prompt = writer.prompt.embeds(writer.model, writer.model.project(enc))
     widths: list[int] = []
-    llm = writer.model.llm
     original = StaticKVDecoder.forward
 
     def recording_forward(self, positions, filled, input_ids=None, inputs_embeds=None, last=None):
@@ -126,26 +140,39 @@ def constrained_run(writer: GraphWriter, scene, options: GenerateOptions) -> dic
 
     StaticKVDecoder.forward = recording_forward
     try:
-        t0 = time.perf_counter()
-        prefill_start = time.perf_counter()
-        with torch.inference_mode():
-            cache = DynamicCache()
-            llm(inputs_embeds=prompt[None], cache=cache, use_cache=True)
-        prefill = time.perf_counter() - prefill_start
-        widths.clear()
-        t0 = time.perf_counter()
-        result = None
-        for item in decode(llm, writer.grammar_tokenizer, [DecodeRequest(prompt, options)], pad_token_id=writer.config.pad_token_id):
-            if isinstance(item, tuple):
-                result = item[1]
-        constrained = time.perf_counter() - t0
+        result = constrained(writer, prompt, options)
     finally:
         StaticKVDecoder.forward = original
+    capacity = forward_capacity(prompt.shape[0], options)
+    with torch.inference_mode():
+        start = time.perf_counter()
+        StaticKVDecoder(writer.model.llm, 1, capacity).forward(torch.arange(prompt.shape[0])[None], None,
+                                                              inputs_embeds=prompt[None])
+        prefill = time.perf_counter() - start
     ids = writer.tokenizer.encode(result.text, add_special_tokens=False)
     widths = [w for w in widths if w > 0]
-    replay_s = replay(llm, prompt, widths, ids + [writer.config.pad_token_id] * (sum(widths) - len(ids)))
-    return {"tokens": result.tokens, "forwards": len(widths), "prefill_ms": prefill * 1000, "prompt_tokens": prompt.shape[0],
-            "constrained_s": constrained, "replay_s": replay_s}
+    return {"prompt": prompt, "widths": widths, "ids": ids + [writer.config.pad_token_id] * (sum(widths) - len(ids)),
+            "capacity": capacity, "tokens": result.tokens, "forwards": len(widths), "prefill_ms": prefill * 1000,
+            "prompt_tokens": prompt.shape[0]}
+
+
+def grammar_overhead(writer: GraphWriter, runs: list[dict], options: GenerateOptions, rounds: int) -> dict:
+    """The constrained decode and the replay of its forwards, prefill in both, best of ``rounds`` turned rounds."""
+    llm = writer.model.llm
+
+    def constrained_all():
+        return [constrained(writer, r["prompt"], options).tokens for r in runs]
+
+    def replay_all():
+        for r in runs:
+            replay(llm, r["prompt"], r["widths"], r["ids"], r["capacity"])
+
+    best, results = best_of_turned({"constrained": constrained_all, "replay": replay_all}, rounds)
+    assert results["constrained"] == [r["tokens"] for r in runs], "the constrained decode is not repeatable"
+    tokens = sum(r["tokens"] for r in runs)
+    return {"rounds": rounds, "tokens": tokens, "constrained_s": best["constrained"], "replay_s": best["replay"],
+            "ratio": best["constrained"] / best["replay"],
+            "overhead_fraction": (best["constrained"] - best["replay"]) / best["replay"]}
 
 
 def loop_comparison(writer: GraphWriter, scenes, options: GenerateOptions, threads: int, rounds: int = 2) -> dict:
@@ -246,42 +273,53 @@ def variant_runs(writer: GraphWriter, scenes, options: GenerateOptions, rounds: 
     }
 
 
-def print_loops(writer: GraphWriter, runs: list[dict], constrained: float, replayed: float, loops: dict) -> None:
-    tokens = sum(r["tokens"] for r in runs)
+def print_overhead(writer: GraphWriter, runs: list[dict], overhead: dict) -> None:
+    tokens = overhead["tokens"]
     print(f"model {writer.info.name}: {tokens / len(runs):.0f} tokens/scene in "
-          f"{np.mean([r['forwards'] for r in runs]):.0f} forwards, prompt {np.mean([r['prompt_tokens'] for r in runs]):.0f} tokens")
-    print(f"{'decode ms/token, replay without grammar':<44}{replayed * 1000 / tokens:>12.2f}{1.0:>10.2f}")
-    print(f"{'decode ms/token, with grammar':<44}{constrained * 1000 / tokens:>12.2f}{constrained / replayed:>10.2f}")
+          f"{np.mean([r['forwards'] for r in runs]):.0f} forwards, prompt {np.mean([r['prompt_tokens'] for r in runs]):.0f} tokens, "
+          f"prefill {np.mean([r['prefill_ms'] for r in runs]):.1f} ms; best of {overhead['rounds']} turned rounds, "
+          f"prefill in both, load average {os.getloadavg()[0]:.1f}")
+    print(f"{'ms/token, replay of the same forwards':<44}{overhead['replay_s'] * 1000 / tokens:>12.2f}{1.0:>10.2f}")
+    print(f"{'ms/token, constrained decode':<44}{overhead['constrained_s'] * 1000 / tokens:>12.2f}"
+          f"{overhead['ratio']:>10.3f}   (grammar overhead {overhead['overhead_fraction'] * 100:+.1f} %, target <= 5 %)")
+
+
+def print_loops(loops: dict) -> None:
     old_ms = loops["ms_per_token"]["old loop"]
     for name, ms in loops["ms_per_token"].items():
         print(f"{'decode ms/token, ' + name:<44}{ms:>12.2f}{old_ms / ms:>10.2f}x faster")
     print(f"same text from all loops: {loops['same_text']}")
-    RESULTS.with_name("bench_decode_loops.json").write_text(json.dumps(
-        {"grammar_overhead_fraction": (constrained - replayed) / replayed, "loops": loops}, indent=1))
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--model")
+    parser.add_argument("--tiny", action="store_true", help="a tiny random checkpoint (the code path, not a figure)")
     parser.add_argument("--scenes", type=int, default=4)
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--skip-qwen", action="store_true")
     parser.add_argument("--qwen-tokens", type=int, default=48)
     parser.add_argument("--loops-only", action="store_true",
                         help="only the grammar overhead and the old-vs-new loop comparison (a few minutes)")
-    args = parser.parse_args()
+    parser.add_argument("--grammar-only", action="store_true", help="only the grammar overhead")
+    parser.add_argument("--rounds", type=int, default=3, help="turned rounds of the grammar overhead")
+    parser.add_argument("--max-new-tokens", type=int, default=2048)
+    args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
-    writer = load_writer(args.model)
+    writer = load_writer(args.model, args.tiny)
     writer.warmup()
     scenes = sample_rooms(args.scenes if args.loops_only else max(args.scenes, 8))
-    options = GenerateOptions(max_new_tokens=2048)
-    runs = [constrained_run(writer, s, options) for s in scenes[: args.scenes]]
+    options = GenerateOptions(max_new_tokens=args.max_new_tokens)
+    runs = [record_run(writer, s, options) for s in scenes[: args.scenes]]
     tokens = np.array([r["tokens"] for r in runs])
-    constrained = sum(r["constrained_s"] for r in runs)
-    replayed = sum(r["replay_s"] for r in runs) - sum(r["prefill_ms"] for r in runs) / 1000
-    overhead = (constrained - replayed) / replayed
-    if args.loops_only:
-        print_loops(writer, runs, constrained, replayed, loop_comparison(writer, scenes[: args.scenes], options, args.threads))
+    overhead = grammar_overhead(writer, runs, options, args.rounds)
+    print_overhead(writer, runs, overhead)
+    if args.grammar_only or args.loops_only:
+        loops = None if args.grammar_only else loop_comparison(writer, scenes[: args.scenes], options, args.threads)
+        if loops:
+            print_loops(loops)
+        RESULTS.parent.mkdir(parents=True, exist_ok=True)
+        RESULTS.with_name("bench_decode_loops.json").write_text(json.dumps({"grammar": overhead, "loops": loops}, indent=1))
         return
     in_turn = []  # (wall seconds, stage timings) of each scene decoded on its own: the stages and the batching baseline
     for s in scenes:
@@ -304,9 +342,10 @@ def main() -> None:
         "forwards_per_scene": float(np.mean([r["forwards"] for r in runs])),
         "prompt_tokens": float(np.mean([r["prompt_tokens"] for r in runs])),
         "prefill_ms": float(np.mean([r["prefill_ms"] for r in runs])),
-        "decode_ms_per_token_with_grammar": constrained * 1000 / tokens.sum(),
-        "decode_ms_per_token_replay_no_grammar": replayed * 1000 / tokens.sum(),
-        "grammar_overhead_fraction": overhead,
+        "decode_ms_per_token_with_grammar": overhead["constrained_s"] * 1000 / tokens.sum(),
+        "decode_ms_per_token_replay_no_grammar": overhead["replay_s"] * 1000 / tokens.sum(),
+        "grammar_overhead_fraction": overhead["overhead_fraction"],
+        "grammar_overhead": overhead,
         "stage_ms": stage_ms,
         "scenes_per_s": batching,
         "variants": variants,

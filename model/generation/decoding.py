@@ -8,9 +8,11 @@ built from the decoded ids mid-stream; and every closed element is yielded at on
 
 from __future__ import annotations
 
+import bisect
 import math
 import os
 import re
+import sys
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 
@@ -36,6 +38,7 @@ CLOSE_RESERVE_TOKENS = 100  # worst-case tokens to finish an element and close t
 _OBJECT = re.compile(OBJECT_PATTERN.pattern.encode())
 _RELATIONSHIP = re.compile(RELATIONSHIP_PATTERN.pattern.encode())
 _RELATIONSHIPS_OPEN = RELATIONSHIPS_OPEN.encode()
+_BIG_ENDIAN = sys.byteorder == "big"
 
 
 class GenerationCancelled(RuntimeError):
@@ -82,7 +85,7 @@ class GrammarTokenizer:
         self.vocab_size = self.ll.vocab_size
         # Bytes, not text: a multi-byte character may be split across byte-level tokens.
         self.token_bytes = [self.ll.decode_bytes([i]) for i in range(self.vocab_size)]
-        self.closing_tokens = torch.tensor([b[:1] in (b"}", b"]") and b"{" not in b for b in self.token_bytes], dtype=torch.bool)
+        self.closing_tokens = np.array([b[:1] in (b"}", b"]") and b"{" not in b for b in self.token_bytes], dtype=bool)
 
     def matcher(self, grammar: str) -> llguidance.LLMatcher:
         matcher = llguidance.LLMatcher(self.ll, llguidance.LLMatcher.grammar_from_lark(grammar), log_level=0)
@@ -92,33 +95,89 @@ class GrammarTokenizer:
 
 
 class MaskBuffers:
-    """Token masks of a batch, allocated once: llguidance writes each row's bitmask in place and
-    ``allowed`` unpacks it into a bool view without a per-step allocation of its own.
+    """Token masks of a batch: llguidance writes each row's bitmask in place, into a buffer
+    allocated once, and ``allowed`` unpacks it into bools in one numpy pass.
 
     The matcher writes through a raw pointer rather than ``llguidance.torch``: that module compiles
     a kernel with ``torch.compile`` at import, which pulls in inductor (about a second of cold start).
+    The per-step row work is numpy on views of the same buffers: on a vocabulary of a few thousand
+    tokens each op costs its dispatch, and numpy's is a fraction of torch's.
     """
 
     def __init__(self, batch: int, gtok: GrammarTokenizer) -> None:
         self.vocab = gtok.vocab_size
         words = (self.vocab + 31) // 32
         self.bitmask = torch.full((batch, words), -1, dtype=torch.int32)
+        self._bitmask = self.bitmask.numpy()
         self._row_ptr = [self.bitmask[row].data_ptr() for row in range(batch)]
         self._row_bytes = words * 4
-        self._bit = (torch.ones(32, dtype=torch.int64) << torch.arange(32)).to(torch.int32)  # bit 31 wraps: fine for &
-        self._bits = torch.empty((batch, words, 32), dtype=torch.int32)
-        self._allowed = torch.empty((batch, words * 32), dtype=torch.bool)
-        self.work = torch.empty((batch, self.vocab), dtype=torch.float32)
-        self.minus_inf = torch.tensor(float("-inf"))
+        self.work = np.empty((batch, self.vocab), dtype=np.float32)
 
-    def allowed(self, row: int, matcher: llguidance.LLMatcher) -> torch.Tensor:
-        """Bool [vocab] view: the tokens ``matcher`` allows now (valid until the next call for ``row``)."""
+    def allowed(self, row: int, matcher: llguidance.LLMatcher) -> np.ndarray:
+        """Bool [vocab]: the tokens ``matcher`` allows now."""
         matcher.unsafe_compute_mask_ptr(self._row_ptr[row], self._row_bytes)
-        bits = self._bits[row]
-        torch.bitwise_and(self.bitmask[row, :, None], self._bit, out=bits)
-        allowed = self._allowed[row]
-        torch.ne(bits.view(-1), 0, out=allowed)
-        return allowed[: self.vocab]
+        words = self._bitmask[row]
+        if _BIG_ENDIAN:  # token i is bit i % 32 of word i // 32: little-endian bytes put it at bit i of the row
+            words = words.byteswap()
+        # one pass; unpacking with shifts and compares took several ops over a [words, 32] int32 array
+        return np.unpackbits(words.view(np.uint8), count=self.vocab, bitorder="little").view(bool)
+
+
+HELD_LOGITS_BYTES = 64 << 20  # per scene: greedy steps whose log-probability may still be asked for
+
+
+class _TokenSpans:
+    """The byte span of every decoded token and its log-probability, computed only when asked for.
+
+    Only the tokens inside an element's label or predicate feed a confidence, a few in thirty; a
+    greedy step keeps a copy of its masked logits instead, and the log-softmax (a float32 reduction
+    over the vocabulary, dearer than the argmax) runs when a confidence needs it, with the same
+    op on the same values, so confidences are bit-identical to computing it every step. What no
+    later element can overlap is released, and at most ``HELD_LOGITS_BYTES`` is held.
+    """
+
+    def __init__(self, vocab: int) -> None:
+        self.starts: list[int] = []
+        self.ends: list[int] = []
+        self.logprobs: list[float | None] = []
+        self._inputs: list[tuple[int, np.ndarray] | None] = []
+        self._held = 0  # spans before this index hold no inputs
+        self._max_held = max(16, HELD_LOGITS_BYTES // max(1, 4 * vocab))
+
+    def append(self, start: int, end: int, logprob: float | None,
+               inputs: tuple[int, np.ndarray] | None = None) -> None:
+        """One token; ``inputs`` (token, its masked logits) instead of ``logprob`` defers its log-softmax."""
+        self.starts.append(start)
+        self.ends.append(end)
+        self.logprobs.append(logprob)
+        self._inputs.append(inputs)
+        if inputs is not None and len(self._inputs) - self._held > self._max_held:
+            self._resolve(self._held)
+            self._held += 1
+
+    def _resolve(self, k: int) -> float:
+        logprob = self.logprobs[k]
+        if logprob is None:
+            inputs = self._inputs[k]
+            if inputs is None:
+                raise RuntimeError("a released token's log-probability was asked for")
+            token, masked_logits = inputs
+            scores = torch.from_numpy(masked_logits)
+            logprob = self.logprobs[k] = float(scores[token] - torch.logsumexp(scores, 0))
+            self._inputs[k] = None
+        return logprob
+
+    def confidence(self, start: int, end: int) -> float:
+        """exp of the summed log-probabilities of the tokens overlapping bytes [start, end)."""
+        first = bisect.bisect_right(self.ends, start)  # starts and ends only grow
+        stop = bisect.bisect_left(self.starts, end)
+        return float(math.exp(sum(self._resolve(k) for k in range(first, stop))))
+
+    def release_before(self, pos: int) -> None:
+        """Drop the inputs of tokens ending at or before byte ``pos``: no later element overlaps them."""
+        while self._held < len(self.ends) and self.ends[self._held] <= pos:
+            self._inputs[self._held] = None
+            self._held += 1
 
 
 class _SceneState:
@@ -131,8 +190,10 @@ class _SceneState:
         self.gtok = gtok
         self.result = DecodeResult()
         self.data = bytearray()
-        self.spans: list[tuple[int, int, float]] = []
+        self.spans = _TokenSpans(gtok.vocab_size)
         self.parse_pos = 0
+        self.scanned = 0  # bytes of ``data`` closed_elements has seen
+        self.settled = False  # forced tokens consumed and no token sampled since
         self.finished = False
         self.generator: torch.Generator | None = None
         if self.options.temperature > 0:
@@ -163,7 +224,13 @@ class _SceneState:
         return self.result.tokens + CLOSE_RESERVE_TOKENS >= self.options.max_new_tokens
 
     def forced_tokens(self) -> list[int]:
-        """Consume and return every token the grammar forces now (switching phase when due)."""
+        """Consume and return every token the grammar forces now (switching phase when due).
+
+        Once it has run, nothing is forced until the next sampled token (``settled``), so the
+        loop's call at the top of the next step costs nothing.
+        """
+        if self.settled:
+            return []
         forced: list[int] = []
         while not self.finished:
             if self.matcher.is_stopped():
@@ -182,9 +249,10 @@ class _SceneState:
             forced.extend(ff)
             for t in ff:
                 self._append(t, 0.0)
+        self.settled = True
         return forced
 
-    def allowed(self, masks: MaskBuffers) -> torch.Tensor:
+    def allowed(self, masks: MaskBuffers) -> np.ndarray:
         mask = masks.allowed(self.index, self.matcher)
         if self.closing:
             closers = mask & self.gtok.closing_tokens
@@ -192,53 +260,64 @@ class _SceneState:
                 return closers
         return mask
 
-    def sample(self, logits: torch.Tensor, masks: MaskBuffers) -> int:
+    def sample(self, logits: np.ndarray, masks: MaskBuffers) -> int:
         """Pick the next token from ``logits`` under the grammar (greedy, or by temperature and top-p)."""
         mask = self.allowed(masks)
-        if not mask.any():
-            raise RuntimeError("grammar allows no token")
-        vocab = min(logits.numel(), mask.numel())
+        vocab = min(logits.shape[0], mask.shape[0])
         mask = mask[:vocab]
         work = masks.work[self.index, :vocab]
-        torch.where(mask, logits[:vocab].float(), masks.minus_inf, out=work)
+        work.fill(-np.inf)
+        np.copyto(work, logits[:vocab], where=mask)
         if self.options.temperature <= 0:
-            token = int(torch.argmax(work))
-            logprob = float(work[token] - torch.logsumexp(work, 0))
-        else:
-            work /= self.options.temperature
-            logprobs = torch.log_softmax(work, dim=-1)
-            probs = logprobs.exp()
-            if self.options.top_p < 1.0:
-                sorted_probs, order = torch.sort(probs, descending=True)
-                keep = torch.cumsum(sorted_probs, 0) - sorted_probs < self.options.top_p
-                keep[0] = True
-                probs = torch.zeros_like(probs).scatter(0, order[keep], sorted_probs[keep])
-            token = int(torch.multinomial(probs, 1, generator=self.generator))
-            logprob = float(logprobs[token])
+            token = int(work.argmax())
+            if work[token] == -np.inf:
+                raise RuntimeError("grammar allows no token")
+            if not self.matcher.consume_token(token):
+                raise RuntimeError(f"grammar rejected a token it allowed: {self.matcher.get_error()}")
+            self.settled = False
+            self._append(token, None, (token, work.copy()))
+            return token
+        if not mask.any():
+            raise RuntimeError("grammar allows no token")
+        scaled = torch.from_numpy(work) / self.options.temperature
+        logprobs = torch.log_softmax(scaled, dim=-1)
+        probs = logprobs.exp()
+        if self.options.top_p < 1.0:
+            sorted_probs, order = torch.sort(probs, descending=True)
+            keep = torch.cumsum(sorted_probs, 0) - sorted_probs < self.options.top_p
+            keep[0] = True
+            probs = torch.zeros_like(probs).scatter(0, order[keep], sorted_probs[keep])
+        token = int(torch.multinomial(probs, 1, generator=self.generator))
+        logprob = float(logprobs[token])
         if not self.matcher.consume_token(token):
             raise RuntimeError(f"grammar rejected a token it allowed: {self.matcher.get_error()}")
+        self.settled = False
         self._append(token, logprob)
         return token
 
-    def _append(self, token: int, logprob: float) -> None:
+    def _append(self, token: int, logprob: float | None, inputs: tuple[int, np.ndarray] | None = None) -> None:
         start = len(self.data)
         self.data += self.gtok.token_bytes[token] if token < len(self.gtok.token_bytes) else b""
-        self.spans.append((start, len(self.data), logprob))
+        self.spans.append(start, len(self.data), logprob, inputs)
         self.result.tokens += 1
 
-    def _span_confidence(self, start: int, end: int) -> float:
-        total = sum(lp for s, e, lp in self.spans if s < end and e > start)
-        return float(math.exp(total))
-
     def closed_elements(self) -> Iterator[DecodeEvent]:
-        """Objects and relationships whose JSON closed since the last call."""
+        """Objects and relationships whose JSON closed since the last call.
+
+        Both end in ``}``: without a new one since the last call nothing can have closed.
+        """
+        self.spans.release_before(self.parse_pos)
+        new_brace = self.data.find(b"}", self.scanned) >= 0
+        self.scanned = len(self.data)
+        if not new_brace:
+            return
         while True:
             rel_start = self.data.find(_RELATIONSHIPS_OPEN)
             if rel_start < 0 or self.parse_pos < rel_start:
                 match = _OBJECT.search(self.data, self.parse_pos)
                 if match is not None and (rel_start < 0 or match.start() < rel_start):
                     obj = parse_object(match)
-                    conf = self._span_confidence(*match.span(2))
+                    conf = self.spans.confidence(*match.span(2))
                     self.result.objects.append(obj)
                     self.result.object_confidence.append(conf)
                     self.parse_pos = match.end()
@@ -251,7 +330,7 @@ class _SceneState:
             if match is None:
                 return
             rel = parse_relationship(match)
-            conf = self._span_confidence(*match.span(2))
+            conf = self.spans.confidence(*match.span(2))
             self.result.relationships.append(rel)
             self.result.relationship_confidence.append(conf)
             self.parse_pos = match.end()
@@ -423,7 +502,7 @@ def _decode(llm, gtok, requests, pad_token_id, should_stop, progress_every, stat
         if should_stop is not None and should_stop():
             raise GenerationCancelled("generation cancelled")
         feeds: list[list[int]] = []
-        logits = last_logits.cpu()
+        logits = last_logits.float().cpu().numpy()
         for i, state in enumerate(states):
             if state.finished:
                 feeds.append([])

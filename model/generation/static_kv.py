@@ -6,12 +6,16 @@ embeddings and growing the ``DynamicCache`` by concatenation). Here the keys and
 written in place into buffers allocated once, the rotary table is computed once, the causal
 mask is a view of one precomputed matrix, and the layers are called as plain tensor ops on the
 HF modules' own weights, so the logits are the HF model's (``tests/model/generation/test_static_kv.py``).
+The weights are taken out of the modules once per decoder (``_LayerWeights``): calling
+``nn.Linear`` modules cost a fifth of a small model's step in ``Module.__call__`` alone.
 
 Rows of a batch share one write position: every forward appends ``width`` slots to every row,
 and slots a row did not fill (left padding, a shorter feed) are masked out as keys.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import torch
 import torch.nn.functional as F
@@ -27,6 +31,39 @@ def supports_static_kv(llm) -> bool:
     return "sliding_attention" not in layer_types and not getattr(llm.model, "has_sliding_layers", False)
 
 
+class _LayerWeights(NamedTuple):
+    """One decoder layer's tensors and callables, read from its HF modules (no copies)."""
+
+    input_norm: torch.Tensor
+    input_eps: float
+    q: torch.Tensor
+    q_bias: torch.Tensor | None
+    k: torch.Tensor
+    k_bias: torch.Tensor | None
+    v: torch.Tensor
+    v_bias: torch.Tensor | None
+    o: torch.Tensor
+    o_bias: torch.Tensor | None
+    scaling: float
+    post_norm: torch.Tensor
+    post_eps: float
+    gate: torch.Tensor
+    up: torch.Tensor
+    down: torch.Tensor
+    act: object
+
+
+def _layer_weights(layer) -> _LayerWeights:
+    attn, mlp = layer.self_attn, layer.mlp
+    return _LayerWeights(
+        layer.input_layernorm.weight, layer.input_layernorm.variance_epsilon,
+        attn.q_proj.weight, attn.q_proj.bias, attn.k_proj.weight, attn.k_proj.bias,
+        attn.v_proj.weight, attn.v_proj.bias, attn.o_proj.weight, attn.o_proj.bias, attn.scaling,
+        layer.post_attention_layernorm.weight, layer.post_attention_layernorm.variance_epsilon,
+        mlp.gate_proj.weight, mlp.up_proj.weight, mlp.down_proj.weight, mlp.act_fn,
+    )
+
+
 class StaticKVDecoder:
     """Prefill and step forwards of one batch of ``batch`` rows, up to ``capacity`` cache slots (grows when full)."""
 
@@ -35,7 +72,9 @@ class StaticKVDecoder:
             raise ValueError("the static KV cache supports plain Qwen2 decoders only")
         config = llm.config
         self.llm = llm
-        self.layers = list(llm.model.layers)
+        self.layers = [_layer_weights(layer) for layer in llm.model.layers]
+        self.final_norm = (llm.model.norm.weight, llm.model.norm.variance_epsilon)
+        self.lm_head = (llm.lm_head.weight, llm.lm_head.bias)
         self.embed = llm.get_input_embeddings()
         self.batch = batch
         weight = self.embed.weight
@@ -96,8 +135,8 @@ class StaticKVDecoder:
             hidden = self._layer(layer, index, hidden, cos, sin, start, end, mask)
         self.length = end
         hidden = hidden[:, -1] if last is None else hidden[torch.arange(self.batch, device=self.device), last]
-        hidden = self._norm(hidden, self.llm.model.norm)
-        return self.llm.lm_head(hidden)
+        hidden = self._norm(hidden, *self.final_norm)
+        return F.linear(hidden, *self.lm_head)
 
     def _mask(self, start: int, end: int, filled: torch.Tensor | None) -> torch.Tensor | None:
         if filled is None:
@@ -115,17 +154,18 @@ class StaticKVDecoder:
         mask[:, :, diagonal, start + diagonal] = True
         return mask
 
-    def _norm(self, hidden: torch.Tensor, norm) -> torch.Tensor:
-        normed = F.rms_norm(hidden.float(), (hidden.shape[-1],), eps=norm.variance_epsilon)
-        return norm.weight * normed.to(hidden.dtype)
+    def _norm(self, hidden: torch.Tensor, weight: torch.Tensor, eps: float) -> torch.Tensor:
+        if hidden.dtype == torch.float32:  # HF's RMSNorm in one op (it computes in float32 anyway)
+            return F.rms_norm(hidden, (hidden.shape[-1],), weight, eps)
+        normed = F.rms_norm(hidden.float(), (hidden.shape[-1],), eps=eps)
+        return weight * normed.to(hidden.dtype)
 
-    def _layer(self, layer, index: int, hidden, cos, sin, start: int, end: int, mask) -> torch.Tensor:
-        attn = layer.self_attn
+    def _layer(self, w: _LayerWeights, index: int, hidden, cos, sin, start: int, end: int, mask) -> torch.Tensor:
         batch, width, _ = hidden.shape
-        x = self._norm(hidden, layer.input_layernorm)
-        q = attn.q_proj(x).view(batch, width, self.heads, self.head_dim).transpose(1, 2)
-        k = attn.k_proj(x).view(batch, width, self.kv_heads, self.head_dim).transpose(1, 2)
-        v = attn.v_proj(x).view(batch, width, self.kv_heads, self.head_dim).transpose(1, 2)
+        x = self._norm(hidden, w.input_norm, w.input_eps)
+        q = F.linear(x, w.q, w.q_bias).view(batch, width, self.heads, self.head_dim).transpose(1, 2)
+        k = F.linear(x, w.k, w.k_bias).view(batch, width, self.kv_heads, self.head_dim).transpose(1, 2)
+        v = F.linear(x, w.v, w.v_bias).view(batch, width, self.kv_heads, self.head_dim).transpose(1, 2)
         q = q * cos + _rotate_half(q) * sin
         self.keys[index, :, :, start:end] = k * cos + _rotate_half(k) * sin
         self.values[index, :, :, start:end] = v
@@ -134,13 +174,12 @@ class StaticKVDecoder:
             self.keys[index, :, :, :end],
             self.values[index, :, :, :end],
             attn_mask=mask,
-            scale=attn.scaling,
+            scale=w.scaling,
             enable_gqa=self.heads != self.kv_heads,
         )
-        hidden = hidden + attn.o_proj(out.transpose(1, 2).reshape(batch, width, -1))
-        mlp = layer.mlp
-        x = self._norm(hidden, layer.post_attention_layernorm)
-        return hidden + mlp.down_proj(mlp.act_fn(mlp.gate_proj(x)) * mlp.up_proj(x))
+        hidden = hidden + F.linear(out.transpose(1, 2).reshape(batch, width, -1), w.o, w.o_bias)
+        x = self._norm(hidden, w.post_norm, w.post_eps)
+        return hidden + F.linear(w.act(F.linear(x, w.gate)) * F.linear(x, w.up), w.down)
 
 
 def _rotate_half(x: torch.Tensor) -> torch.Tensor:
