@@ -39,6 +39,7 @@ _OBJECT = re.compile(OBJECT_PATTERN.pattern.encode())
 _RELATIONSHIP = re.compile(RELATIONSHIP_PATTERN.pattern.encode())
 _RELATIONSHIPS_OPEN = RELATIONSHIPS_OPEN.encode()
 _BIG_ENDIAN = sys.byteorder == "big"
+_MINUS_INF = np.float32(-np.inf)
 
 
 class GenerationCancelled(RuntimeError):
@@ -265,18 +266,19 @@ class _SceneState:
         mask = self.allowed(masks)
         vocab = min(logits.shape[0], mask.shape[0])
         mask = mask[:vocab]
-        work = masks.work[self.index, :vocab]
-        work.fill(-np.inf)
-        np.copyto(work, logits[:vocab], where=mask)
         if self.options.temperature <= 0:
-            token = int(work.argmax())
-            if work[token] == -np.inf:
+            masked = np.where(mask, logits[:vocab], _MINUS_INF)  # a fresh row: the deferred log-softmax keeps it
+            token = int(masked.argmax())
+            if masked[token] == -np.inf:
                 raise RuntimeError("grammar allows no token")
             if not self.matcher.consume_token(token):
                 raise RuntimeError(f"grammar rejected a token it allowed: {self.matcher.get_error()}")
             self.settled = False
-            self._append(token, None, (token, work.copy()))
+            self._append(token, None, (token, masked))
             return token
+        work = masks.work[self.index, :vocab]
+        work.fill(-np.inf)
+        np.copyto(work, logits[:vocab], where=mask)
         if not mask.any():
             raise RuntimeError("grammar allows no token")
         scaled = torch.from_numpy(work) / self.options.temperature
