@@ -1,7 +1,10 @@
 """IO benchmark: our binary PLY reader vs raw ``numpy.fromfile`` and ``plyfile``, and voxelisation.
 
-Usage: ``python bench/bench_io.py [--points 2000000] [--repeats 3]``. Prints a table (ratios
-against ``numpy.fromfile`` measured in the same run) and writes ``bench/results/bench_io.json``.
+Usage: ``python bench/bench_io.py [--points 2000000] [--repeats 5]``. Prints a table per layout
+(xyz float + rgb uchar, and an INRIA 3DGS PLY), ratios against ``numpy.fromfile`` measured in the
+same turned rounds, and writes ``bench/results/bench_io.json``. The point-cloud table also times
+the reader's own memory map and block copies with the colours left as uint8: the floor a uint8
+colour carrier in ``PointCloud`` could reach.
 plyfile is GPL and used here only as a comparison point (dev dependency).
 """
 
@@ -9,14 +12,21 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import tempfile
 from pathlib import Path
 
 import numpy as np
-from timing import best_of
+from timing import best_of_turned
 
-from graphwrit3r.model.io import PointCloud, read_point_cloud, write_point_cloud_ply
+from graphwrit3r.model.io import (
+    GaussianSplat,
+    PointCloud,
+    read_scan,
+    write_gaussians_ply,
+    write_point_cloud_ply,
+)
 from graphwrit3r.model.io.ply_header import parse_ply_header
 from graphwrit3r.model.io.voxelize import cell_keys, shared_grid, voxelize
 
@@ -42,38 +52,47 @@ def _voxelize_with_unique(xyz: np.ndarray, feats: np.ndarray, grid) -> tuple[np.
     return cells[first], (sums / counts[:, None]).astype(np.float32)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--points", type=int, default=2_000_000)
-    parser.add_argument("--repeats", type=int, default=3)
-    args = parser.parse_args()
-    rng = np.random.default_rng(0)
-    cloud = _room_points(args.points, rng)
-    rows: list[dict] = []
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "bench.ply"
-        write_point_cloud_ply(path, cloud)
-        size = path.stat().st_size
-        header = parse_ply_header(path.read_bytes()[:4096])
-        dtype = header.elements[0].dtype(header.encoding)
+def _room_splats(cloud: PointCloud, rng: np.random.Generator) -> GaussianSplat:
+    n = len(cloud)
+    quat = rng.normal(size=(n, 4)).astype(np.float32)
+    return GaussianSplat(xyz=cloud.xyz, rgb=cloud.rgb, opacity=rng.random(n).astype(np.float32),
+                         scale=(rng.random((n, 3)) * 0.05 + 0.005).astype(np.float32),
+                         quat=quat / np.linalg.norm(quat, axis=1, keepdims=True))
 
-        def raw_fromfile():
-            return np.fromfile(path, dtype, count=args.points, offset=header.header_bytes)
 
+def _opaque_block(rows: np.ndarray, first: str, count: int, dtype) -> np.ndarray:
+    """[N, count] copy of ``count`` adjacent fields from ``first`` on, as one opaque field (the reader's fast path)."""
+    start = rows.dtype.fields[first][1]
+    width = count * np.dtype(dtype).itemsize
+    opaque = np.dtype({"names": ["b"], "formats": [f"V{width}"], "offsets": [start], "itemsize": rows.itemsize})
+    return rows.view(opaque)["b"].copy().view(dtype).reshape(rows.shape[0], count)
+
+
+def _reader_rows(path: Path, points: int, rounds: int, with_uint8_floor: bool) -> tuple[list[dict], float]:
+    """Readers of one PLY, best of ``rounds`` turned rounds; the rows and ``numpy.fromfile``'s seconds."""
+    header = parse_ply_header(path.read_bytes()[:4096])
+    dtype = header.elements[0].dtype(header.encoding)
+
+    def raw_fromfile():
+        return np.fromfile(path, dtype, count=points, offset=header.header_bytes)
+
+    runs = {"numpy.fromfile (structured, no conversion)": raw_fromfile,
+            "graphwrit3r read_scan": lambda: read_scan(path)}
+    if with_uint8_floor:
         def fromfile_to_arrays():
             rows = raw_fromfile()
             xyz = np.stack([rows["x"], rows["y"], rows["z"]], axis=1)
             rgb = np.stack([rows["red"], rows["green"], rows["blue"]], axis=1).astype(np.float32) / 255.0
             return xyz, rgb
 
-        def ours():
-            return read_point_cloud(path)
+        def uint8_floor():
+            """The reader's memory map and block copies, colours left as uint8: what a uint8 carrier could reach."""
+            rows = np.asarray(np.memmap(path, dtype, mode="r", offset=header.header_bytes, shape=(points,)))
+            xyz = _opaque_block(rows, "x", 3, np.float32)
+            return xyz, _opaque_block(rows, "red", 3, np.uint8), bool(np.isfinite(np.add.reduce(xyz, axis=None)))
 
-        baseline = best_of(raw_fromfile, args.repeats)
-        rows.append({"name": "numpy.fromfile (structured, no conversion)", "seconds": baseline})
-        rows.append({"name": "numpy.fromfile + np.stack into same arrays",
-                     "seconds": best_of(fromfile_to_arrays, args.repeats)})
-        rows.append({"name": "graphwrit3r read_point_cloud", "seconds": best_of(ours, args.repeats)})
+        runs["numpy.fromfile + np.stack into same arrays"] = fromfile_to_arrays
+        runs["memory map + blocks, rgb kept uint8 (floor)"] = uint8_floor
         try:
             import plyfile
 
@@ -83,25 +102,48 @@ def main() -> None:
                 rgb = np.stack([v["red"], v["green"], v["blue"]], axis=1).astype(np.float32) / 255.0
                 return xyz, rgb
 
-            rows.append({"name": "plyfile into arrays", "seconds": best_of(with_plyfile, args.repeats)})
+            runs["plyfile into arrays"] = with_plyfile
         except ImportError:
-            rows.append({"name": "plyfile into arrays", "seconds": None, "note": "plyfile not installed"})
-        check = ours()
-        assert np.array_equal(check.xyz, cloud.xyz)
+            pass
+    best, _ = best_of_turned(runs, rounds)
+    baseline = best["numpy.fromfile (structured, no conversion)"]
+    return [{"name": name, "seconds": seconds, "ratio_vs_fromfile": seconds / baseline}
+            for name, seconds in best.items()], baseline
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--points", type=int, default=2_000_000)
+    parser.add_argument("--repeats", type=int, default=5, help="turned rounds (best of)")
+    args = parser.parse_args(argv)
+    rng = np.random.default_rng(0)
+    cloud = _room_points(args.points, rng)
+    tables: dict[str, dict] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "bench.ply"
+        write_point_cloud_ply(path, cloud)
+        rows, _ = _reader_rows(path, args.points, args.repeats, with_uint8_floor=True)
+        tables["point_cloud"] = {"file_bytes": path.stat().st_size, "readers": rows}
+        assert np.array_equal(read_scan(path).xyz, cloud.xyz)
+        splat_path = Path(tmp) / "bench_3dgs.ply"
+        write_gaussians_ply(splat_path, _room_splats(cloud, rng))
+        rows, _ = _reader_rows(splat_path, args.points, args.repeats, with_uint8_floor=False)
+        tables["3dgs"] = {"file_bytes": splat_path.stat().st_size, "readers": rows}
+    load = os.getloadavg()[0]
     grid = shared_grid(cloud.xyz)
     feats = np.concatenate([cloud.xyz, cloud.rgb], axis=1)
-    vox_seconds = best_of(lambda: voxelize(cloud.xyz, feats, grid), args.repeats)
-    unique_seconds = best_of(lambda: _voxelize_with_unique(cloud.xyz, feats, grid), args.repeats)
+    vox_best, _ = best_of_turned({"ours": lambda: voxelize(cloud.xyz, feats, grid),
+                                  "unique": lambda: _voxelize_with_unique(cloud.xyz, feats, grid)}, args.repeats)
+    vox_seconds, unique_seconds = vox_best["ours"], vox_best["unique"]
     n_cells = len(voxelize(cloud.xyz, feats, grid))
 
-    print(f"binary PLY, {args.points:,} vertices (xyz float32 + rgb uchar), {size / 1e6:.1f} MB, best of {args.repeats}")
-    print(f"{'reader':<46}{'seconds':>10}{'ratio vs fromfile':>20}")
-    for row in rows:
-        if row["seconds"] is None:
-            print(f"{row['name']:<46}{'n/a':>10}")
-            continue
-        row["ratio_vs_fromfile"] = row["seconds"] / baseline
-        print(f"{row['name']:<46}{row['seconds']:>10.4f}{row['ratio_vs_fromfile']:>20.2f}")
+    for kind, title in (("point_cloud", "xyz float32 + rgb uchar"), ("3dgs", "INRIA 3DGS, 17 float32 properties")):
+        table = tables[kind]
+        print(f"binary PLY, {args.points:,} vertices ({title}), {table['file_bytes'] / 1e6:.1f} MB, "
+              f"best of {args.repeats} turned rounds, load average {load:.1f}")
+        print(f"{'reader':<46}{'seconds':>10}{'ratio vs fromfile':>20}")
+        for row in table["readers"]:
+            print(f"{row['name']:<46}{row['seconds']:>10.4f}{row['ratio_vs_fromfile']:>20.2f}")
     pps = args.points / vox_seconds
     print(f"voxelize {args.points:,} points (2.5 cm grid, 6 features) -> {n_cells:,} cells")
     print(f"{'voxelizer':<46}{'seconds':>10}{'M points/s':>12}{'ratio vs unique':>18}")
@@ -110,7 +152,7 @@ def main() -> None:
     print(f"{'graphwrit3r voxelize':<46}{vox_seconds:>10.3f}{pps / 1e6:>12.2f}{vox_seconds / unique_seconds:>18.2f}")
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps({
-        "points": args.points, "file_bytes": size, "repeats": args.repeats, "readers": rows,
+        "points": args.points, "repeats": args.repeats, "load_average": load, "ply": tables,
         "voxelize": {"seconds": vox_seconds, "points_per_second": pps, "cells": n_cells,
                      "baseline_unique_seconds": unique_seconds, "ratio_vs_unique": vox_seconds / unique_seconds},
         "machine": {"python": platform.python_version(), "numpy": np.__version__, "processor": platform.processor()},
