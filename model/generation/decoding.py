@@ -131,7 +131,7 @@ class _TokenSpans:
     """The byte span of every decoded token and its log-probability, computed only when asked for.
 
     Only the tokens inside an element's label or predicate feed a confidence, a few in thirty; a
-    greedy step keeps a copy of its masked logits instead, and the log-softmax (a float32 reduction
+    greedy step keeps its masked logits row instead, and the log-softmax (a float32 reduction
     over the vocabulary, dearer than the argmax) runs when a confidence needs it, with the same
     op on the same values, so confidences are bit-identical to computing it every step. What no
     later element can overlap is released, and at most ``HELD_LOGITS_BYTES`` is held.
