@@ -102,6 +102,11 @@ class LocalServer:
             self._wait_ready()
         return self
 
+    def wait_ready(self) -> LocalServer:
+        """After ``start(wait_ready=False)``: lets several servers start up at once, then waits for each."""
+        self._wait_ready()
+        return self
+
     def client(self, **kwargs: Any) -> httpx.Client:
         return httpx.Client(base_url=self.url, timeout=60.0, **kwargs)
 

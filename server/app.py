@@ -79,7 +79,7 @@ def create_app(
         settings.data_dir.mkdir(parents=True, exist_ok=True)
         settings.uploads_dir.mkdir(parents=True, exist_ok=True)
         state.storage = storage or open_storage(settings.database_url, settings.database_path)
-        state.events = EventLog(asyncio.get_running_loop(), settings.event_history)
+        state.events = EventLog(asyncio.get_running_loop(), state.storage, settings.event_poll_s)
         state.jobs = JobService(settings, state.storage, state.events, state.metrics, reader or default_scan_reader(settings.max_upload_bytes, settings.max_points))
         state.jobs.recover()
         loader_thread = threading.Thread(target=_bring_up_model, args=(state, model, model_loader),

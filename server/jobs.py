@@ -32,11 +32,12 @@ from .metrics import ServerMetrics
 from .model_protocol import BatchGenerate, ReplicaLost, ScanReader, SceneGraphModel, batch_generate_of
 from .previews import PreviewStore
 from .settings import ServerSettings
-from .storage.base import IdempotencyHit, JobRecord, Storage, UploadedFile, utc_now
+from .storage.base import IdempotencyHit, JobRecord, NewEvent, Storage, UploadedFile, utc_now
 
 log = logging.getLogger("graphwrit3r.server.jobs")
 
 PROGRESS_EVERY_S = 0.2
+PRUNE_EVERY_S = 600.0  # how often the heartbeat drops the stored events of long-finished jobs
 
 
 @dataclass
@@ -60,6 +61,14 @@ class PreparedScan:
 class _Running:
     cancel: threading.Event = field(default_factory=threading.Event)
     deadline: float = 0.0
+    fence: int = 0
+    progress_events: int = 0
+    #: the lease is gone (expired and taken back): stop, and write nothing more for this job
+    lost: threading.Event = field(default_factory=threading.Event)
+
+
+class _LeaseLost(Exception):
+    """A write was refused because this worker's claim on the job no longer holds."""
 
 
 class _Abort(Exception):
@@ -146,16 +155,14 @@ class JobService:
 
     def _settle_stale(self, include_live: bool) -> None:
         for job in self.storage.requeue_stale(self.settings.max_attempts, include_live):
+            self.events.notify(job.id)
             if job.status is JobStatus.QUEUED:
-                self.events.reset(job.id)
-                self.events.open(job.id)
-                self.events.publish(job.id, JobEventType.STATUS, {"status": "queued", "recovered": True})
                 log.info("job re-queued: its lease ran out", extra={"job_id": job.id, "attempts": job.attempts})
                 with self._cond:
                     self._submitted += 1
                     self._cond.notify()
             else:
-                self._after_final(job, None)
+                self._after_final(job)
 
     def start(self, model: SceneGraphModel) -> None:
         """Hand the (warmed-up) model to the workers and start them."""
@@ -194,16 +201,24 @@ class JobService:
     def _beat(self) -> None:
         """Renew this process's leases, pass on cancel requests, and free jobs of dead workers."""
         every = max(0.05, self.settings.lease_s / 3)
+        pruned = 0.0
         while not self._heartbeat_stop.wait(every):
             try:
                 with self._cond:
-                    ids = list(self._running)
-                for job_id in self.storage.renew_leases(self.owner, ids, self.settings.lease_s):
-                    with self._cond:
+                    held = {job_id: ctx.fence for job_id, ctx in self._running.items()}
+                renewal = self.storage.renew_leases(self.owner, held, self.settings.lease_s)
+                with self._cond:
+                    for job_id in renewal.cancel | renewal.lost:
                         running = self._running.get(job_id)
-                    if running is not None:
-                        running.cancel.set()
+                        if running is not None:
+                            (running.lost if job_id in renewal.lost else running.cancel).set()
+                for job_id in renewal.lost:
+                    log.warning("lease lost: another worker may re-run this job; this run stops and writes nothing",
+                                extra={"job_id": job_id})
                 self._settle_stale(include_live=False)
+                if time.monotonic() - pruned >= PRUNE_EVERY_S:
+                    pruned = time.monotonic()
+                    self.storage.prune_events(self.settings.event_retention_s)
                 self.metrics.queue_depth.set(self.queue_depth)
             except Exception:  # a database hiccup must not end the heartbeat; the next beat retries
                 log.exception("lease heartbeat failed")
@@ -270,8 +285,6 @@ class JobService:
         hit = self.storage.insert_job(job, idempotency_key, fingerprint)
         if hit is not None:
             return self.replay(idempotency_key or "", hit, fingerprint), False
-        self.events.open(job.id)
-        self.events.publish(job.id, JobEventType.STATUS, {"status": "queued"})
         with self._cond:
             if prepared is not None and self._prepared_bytes + prepared.nbytes <= self.settings.prepared_cache_bytes:
                 self._prepared[job.id] = prepared
@@ -309,7 +322,7 @@ class JobService:
         if done is not None:
             with self._cond:
                 self._drop_prepared(job_id)
-            self._after_final(done, None)
+            self._after_final(done)
             return done
         if not self._signal_running(job_id):  # claimed meanwhile, by another process
             self.storage.request_cancel(job_id)
@@ -347,8 +360,8 @@ class JobService:
                 continue
             ids = [job.id for job in jobs]
             with self._cond:
-                contexts = {job_id: _Running(deadline=time.monotonic() + self.settings.inference_timeout_s)
-                            for job_id in ids}
+                contexts = {job.id: _Running(deadline=time.monotonic() + self.settings.inference_timeout_s,
+                                             fence=job.fence) for job in jobs}
                 self._running.update(contexts)
                 prepared = {job_id: self._drop_prepared(job_id) for job_id in ids}
                 self.metrics.running_jobs.set(len(self._running))
@@ -356,6 +369,7 @@ class JobService:
             try:
                 for job in jobs:
                     self._begin(job)
+                    self.events.notify(job.id)
                 if len(jobs) > 1 and batch_generate is not None:
                     self._run_batch(model, batch_generate, jobs, contexts, prepared)
                 else:
@@ -378,17 +392,30 @@ class JobService:
         return prepared
 
     def _begin(self, job: JobRecord) -> None:
-        """A claimed job (already running in storage) announces itself."""
+        """A claimed job (already running in storage, its ``running`` events stored with the claim)."""
         if job.started_at is not None:
             self.metrics.queue_wait_seconds.observe(max(0.0, (job.started_at - job.created_at).total_seconds()))
-        self.events.open(job.id)
-        self.events.publish(job.id, JobEventType.STATUS, {"status": "running", "attempt": job.attempts})
-        self.events.publish(job.id, JobEventType.STAGE, {"stage": "read"})
+
+    def _publish(self, job: JobRecord, ctx: _Running, kind: JobEventType, data: dict) -> None:
+        """Store one event of a running job under its claim; a refused write means the lease is lost."""
+        if not self.storage.append_events(job.id, [(kind, data)], fence=ctx.fence):
+            ctx.lost.set()
+            raise _LeaseLost(job.id)
+        self.events.notify(job.id)
+
+    def _save(self, job: JobRecord, ctx: _Running) -> None:
+        """Store a running job's stage and progress under its claim."""
+        if not self.storage.save_claimed(job):
+            ctx.lost.set()
+            raise _LeaseLost(job.id)
 
     def _should_stop(self, ctx: _Running) -> Callable[[], bool]:
-        return lambda: ctx.cancel.is_set() or self._abort.is_set() or time.monotonic() > ctx.deadline
+        return lambda: (ctx.cancel.is_set() or ctx.lost.is_set() or self._abort.is_set()
+                        or time.monotonic() > ctx.deadline)
 
     def _outcome(self, ctx: _Running) -> str | None:
+        if ctx.lost.is_set():
+            return "lease_lost"
         if ctx.cancel.is_set():
             return "cancelled"
         if self._abort.is_set():
@@ -424,7 +451,11 @@ class JobService:
             request_id_var.reset(token)
 
     def _end_abnormally(self, job: JobRecord, outcome: str | None, exc: Exception) -> None:
-        if outcome == "cancelled":
+        if outcome == "lease_lost" or isinstance(exc, _LeaseLost):
+            # another worker took the job back after this one's lease ran out: its run wins
+            self.metrics.jobs.labels("lease_lost").inc()
+            log.warning("lease lost; this run's result is dropped", extra={"job_id": job.id})
+        elif outcome == "cancelled":
             self._finish(job, JobStatus.CANCELLED, ErrorInfo(code="cancelled", message="cancelled by request"))
         elif outcome == "requeue":
             self._requeue(job)
@@ -450,8 +481,10 @@ class JobService:
             ))
             return
         job.status, job.stage, job.started_at = JobStatus.QUEUED, None, None
-        self.storage.put_job(job)
-        self.events.publish(job.id, JobEventType.STATUS, {"status": "queued", "replica_lost": True})
+        if not self.storage.save_claimed(job, events=[(JobEventType.STATUS, {"status": "queued", "replica_lost": True})]):
+            log.warning("lease lost; the job is another worker's now", extra={"job_id": job.id})
+            return
+        self.events.notify(job.id)
         log.warning("model replica lost; job re-queued", extra={"job_id": job.id, "attempts": job.attempts})
         with self._cond:
             self._submitted += 1
@@ -481,22 +514,24 @@ class JobService:
                 job.stage = stage
                 rooms = {k: int(data[k]) for k in ("rooms_done", "rooms") if k in data}  # partitioned scans
                 job.progress.update(rooms)
-                self.storage.put_job(job)
-                self.events.publish(job.id, JobEventType.STAGE, {"stage": stage} | rooms)
+                self._save(job, ctx)
+                self._publish(job, ctx, JobEventType.STAGE, {"stage": stage} | rooms)
             elif kind == "progress":
                 tokens = int(data.get("tokens", tokens))
                 job.progress["tokens"] = tokens
-                if time.monotonic() - last_progress >= PROGRESS_EVERY_S:
+                if (time.monotonic() - last_progress >= PROGRESS_EVERY_S
+                        and ctx.progress_events < self.settings.event_history):
                     last_progress = time.monotonic()
-                    self.events.publish(job.id, JobEventType.PROGRESS, {"tokens": tokens})
+                    ctx.progress_events += 1
+                    self._publish(job, ctx, JobEventType.PROGRESS, {"tokens": tokens})
             elif kind == "object":
                 if not job.progress.get("objects"):
                     self._observe_first_object(job)
                 job.progress["objects"] = job.progress.get("objects", 0) + 1
-                self.events.publish(job.id, JobEventType.OBJECT, data)
+                self._publish(job, ctx, JobEventType.OBJECT, data)
             elif kind == "relationship":
                 job.progress["relationships"] = job.progress.get("relationships", 0) + 1
-                self.events.publish(job.id, JobEventType.RELATIONSHIP, data)
+                self._publish(job, ctx, JobEventType.RELATIONSHIP, data)
             elif kind == "graph":
                 graph = SceneGraph.model_validate(data["graph"])
             if should_stop():
@@ -535,12 +570,19 @@ class JobService:
             except ScanFormatError as exc:
                 self._finish(job, JobStatus.FAILED, ErrorInfo(code=exc.code, message=exc.message,
                                                               details=exc.details))
+        held = []
+        for job, scans in ready:
+            job.stage = "decode"
+            try:
+                self._save(job, contexts[job.id])
+                self._publish(job, contexts[job.id], JobEventType.STAGE, {"stage": "decode"})
+            except _LeaseLost as exc:
+                self._end_abnormally(job, "lease_lost", exc)
+                continue
+            held.append((job, scans))
+        ready = held
         if not ready:
             return
-        for job, _ in ready:
-            job.stage = "decode"
-            self.storage.put_job(job)
-            self.events.publish(job.id, JobEventType.STAGE, {"stage": "decode"})
         started = time.monotonic()
         stops = [self._should_stop(contexts[job.id]) for job, _ in ready]
         try:
@@ -579,11 +621,12 @@ class JobService:
                 continue
             if graph.objects:
                 self._observe_first_object(job)
-            for obj in graph.objects:
-                self.events.publish(job.id, JobEventType.OBJECT, {"object": obj.model_dump(mode="json")})
-            for rel in graph.relationships:
-                self.events.publish(job.id, JobEventType.RELATIONSHIP,
-                                    {"relationship": rel.model_dump(mode="json")})
+            streamed = [(JobEventType.OBJECT, {"object": obj.model_dump(mode="json")}) for obj in graph.objects]
+            streamed += [(JobEventType.RELATIONSHIP, {"relationship": rel.model_dump(mode="json")})
+                         for rel in graph.relationships]
+            if not self.storage.append_events(job.id, streamed, fence=contexts[job.id].fence):
+                self._end_abnormally(job, "lease_lost", _LeaseLost(job.id))
+                continue
             job.progress.update(objects=len(graph.objects), relationships=len(graph.relationships))
             self._succeed(job, graph, scans)
 
@@ -591,28 +634,38 @@ class JobService:
         if not graph.inputs and scans.inputs:
             graph = graph.model_copy(update={"inputs": scans.inputs})
         self.previews.save(graph.id, scans.point_cloud, scans.gaussians)  # before the graph: a link to it shows points
-        self.storage.put_graph(graph, "inference")
+        job.graph_id = graph.id
+        if not self._finish(job, JobStatus.SUCCEEDED, None, graph=graph):
+            self.previews.delete(graph.id)
+            return
         self.metrics.scene_objects.observe(len(graph.objects))
         self.metrics.scene_relationships.observe(len(graph.relationships))
-        job.graph_id = graph.id
-        self._finish(job, JobStatus.SUCCEEDED, None, graph=graph)
 
-    def _finish(self, job: JobRecord, status: JobStatus, error: ErrorInfo | None, graph: SceneGraph | None = None) -> None:
-        """Store the final status, then send the last event: a client that has the graph (or the error) sees the job done."""
+    def _finish(self, job: JobRecord, status: JobStatus, error: ErrorInfo | None, graph: SceneGraph | None = None
+                ) -> bool:
+        """Store the final status with the graph and the last event, in one transaction: a client that
+        has the graph (or the error) sees the job done. A claimed job is written only while its claim
+        holds (False otherwise: another worker re-runs it, and this run's result is dropped)."""
         job.status, job.error, job.finished_at = status, error, utc_now()
         job.stage = None if status is not JobStatus.SUCCEEDED else "done"
-        self._delete_uploads(job)  # first: whoever sees the final status finds the upload gone
-        self.storage.put_job(job)
-        self._after_final(job, graph)
+        events: list[NewEvent] = [(JobEventType.GRAPH, {"graph_id": graph.id})] if graph is not None else []
+        if error is not None:
+            events.append((JobEventType.ERROR, {"status": status.value, "error": error.model_dump(mode="json")}))
+        if job.fence:
+            # the uploads go inside the transaction: whoever sees the final status finds them gone, and a
+            # refused write (lost lease) leaves them for the re-run
+            if not self.storage.save_claimed(job, graph, events, before_commit=lambda: self._delete_uploads(job)):
+                self._end_abnormally(job, "lease_lost", _LeaseLost(job.id))
+                return False
+        else:  # never claimed (a queued job failed at recovery)
+            self._delete_uploads(job)
+            self.storage.put_job(job, events)
+        self._after_final(job)
+        return True
 
-    def _after_final(self, job: JobRecord, graph: SceneGraph | None) -> None:
-        """What follows a final status in storage: the last events, the metric, the upload removed."""
-        if graph is not None:
-            self.events.publish(job.id, JobEventType.GRAPH, {"graph": graph.model_dump(mode="json")})
-        if job.error is not None:
-            self.events.publish(job.id, JobEventType.ERROR, {"status": job.status.value,
-                                                             "error": job.error.model_dump(mode="json")})
-        self.events.close(job.id)
+    def _after_final(self, job: JobRecord) -> None:
+        """What follows a final status (and its events) in storage: followers woken, the metric, the upload removed."""
+        self.events.notify(job.id)
         self.metrics.jobs.labels(job.status.value).inc()
         self._delete_uploads(job)
         log.info("job finished", extra={"job_id": job.id, "status": job.status.value})
@@ -621,9 +674,9 @@ class JobService:
         """Interrupted by shutdown: back to queued in storage, picked up by the next process."""
         job.status, job.stage, job.started_at = JobStatus.QUEUED, None, None
         job.attempts = max(0, job.attempts - 1)
-        self.storage.put_job(job)
-        self.events.publish(job.id, JobEventType.STATUS, {"status": "queued", "requeued": True})
-        log.info("job re-queued for the next start", extra={"job_id": job.id})
+        if self.storage.save_claimed(job, events=[(JobEventType.STATUS, {"status": "queued", "requeued": True})]):
+            self.events.notify(job.id)
+            log.info("job re-queued for the next start", extra={"job_id": job.id})
 
     def _delete_uploads(self, job: JobRecord) -> None:
         if self.settings.retain_uploads:

@@ -86,7 +86,17 @@ class ServerSettings(BaseSettings):
     prepared_cache_bytes: int = Field(
         default=256 * MiB, ge=0, description="Scans read at upload kept in memory for the worker."
     )
-    event_history: int = Field(default=10000, ge=1, description="SSE events kept per live job.")
+    event_history: int = Field(
+        default=10000, ge=1, description="Progress events stored per run of a job (objects, relationships and"
+        " the final event are always stored).",
+    )
+    event_poll_s: float = Field(
+        default=0.25, gt=0, description="How often an SSE stream looks for events another replica stored.",
+    )
+    event_retention_s: float = Field(
+        default=86400.0, gt=0, description="A finished job's stored events are dropped this long after its last"
+        " one; its stream then replays a summary (status, then the graph or the error).",
+    )
     gzip_min_bytes: int = Field(default=1024, ge=0, description="Answers this big or bigger are gzipped on request.")
     # scans larger than one room (issue 30, model/tiling): partitioned, decoded per room, merged
     room_window_m: float = Field(default=14.0, gt=0, description="partition=auto splits scans wider than this (m).")

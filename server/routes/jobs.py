@@ -47,7 +47,7 @@ def cancel_job(job_id: str = JobId, jobs: JobService = Depends(get_jobs)) -> Job
 
 
 def _summary_events(job: JobRecord, request: Request) -> list[JobEvent]:
-    """What a client of a job whose live log is gone (finished long ago, or before a restart) gets."""
+    """What a client of a finished job whose stored events were pruned gets."""
     events = [JobEvent(seq=0, type=JobEventType.STATUS, data={"status": job.status.value})]
     if job.status is JobStatus.SUCCEEDED and job.graph_id:
         storage = get_state(request).storage
@@ -65,7 +65,9 @@ def _summary_events(job: JobRecord, request: Request) -> list[JobEvent]:
     summary="Follow a job as server-sent events",
     description="Events: `status`, `stage`, `progress` ({tokens}), one `object` and one `relationship` per "
     "element as the decoder closes it, then `graph` (the final graph) — or `error` if the job fails or is "
-    "cancelled. Each event has an `id`; reconnect with `Last-Event-ID` to resume.",
+    "cancelled. Each event has an `id` (its seq, rising by one per event of the job); reconnect with "
+    "`Last-Event-ID` to resume, on any replica. A `status` event `queued` after `running` means the run was "
+    "interrupted and will start again: drop the objects streamed since the last `running`.",
     response_class=StreamingResponse,
     responses={200: {"content": {"text/event-stream": {"schema": {"type": "string"}}}}, **error_responses(401, 404, 406)},
     dependencies=[Depends(accept_event_stream)],
@@ -78,7 +80,9 @@ def job_events(
 ) -> StreamingResponse:
     job = _job_or_404(jobs, job_id)
     after = int(last_event_id) if last_event_id is not None else -1
-    replay = None if jobs.events.known(job_id) else _summary_events(job, request)
+    stored = jobs.storage.read_events(job_id, -1, 1)
+    gone = job.status.is_final and (stored is None or not stored.events)  # pruned, or from an older version
+    replay = _summary_events(job, request) if gone else None
     return StreamingResponse(
         event_stream(jobs.events, job_id, after, replay),
         media_type="text/event-stream",

@@ -7,14 +7,17 @@ back to the queue when its lease runs out.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from typing import Any, Literal, Protocol
 
-from graphwrit3r.schemas.api import ErrorInfo, Job, JobStatus, SceneGraphSummary
+from graphwrit3r.schemas.api import ErrorInfo, Job, JobEvent, JobEventType, JobStatus, SceneGraphSummary
 from graphwrit3r.schemas.graph import SceneGraph
 
 GraphSource = Literal["inference", "import"]
+#: an event to append: its type and payload (the storage numbers it)
+NewEvent = tuple[JobEventType, dict[str, Any]]
 
 
 def utc_now() -> datetime:
@@ -47,6 +50,8 @@ class JobRecord:
     started_at: datetime | None = None
     finished_at: datetime | None = None
     attempts: int = 0
+    #: the claim this record was read under (set by ``claim_jobs``): writes with an older one are refused
+    fence: int = 0
 
     def to_api(self) -> Job:
         return Job(
@@ -71,6 +76,23 @@ class IdempotencyHit:
     fingerprint: str
 
 
+@dataclass(frozen=True)
+class LeaseRenewal:
+    """What a heartbeat learns: jobs whose cancellation was asked, and leases this worker no longer holds."""
+
+    cancel: set[str] = field(default_factory=set)
+    lost: set[str] = field(default_factory=set)
+
+
+@dataclass(frozen=True)
+class EventPage:
+    """A job's stored events after some seq, and whether the job had reached a final status before
+    they were read (then no event can follow the last one returned)."""
+
+    events: list[JobEvent]
+    final: bool
+
+
 class Storage(Protocol):
     """Jobs and graphs. Implementations must be safe to call from several threads."""
 
@@ -93,8 +115,8 @@ class Storage(Protocol):
         """Up to ``limit`` graphs, newest first; only ``graph_ids`` when given."""
         ...
 
-    def put_job(self, job: JobRecord) -> None:
-        """Insert or replace the whole record."""
+    def put_job(self, job: JobRecord, events: Sequence[NewEvent] = ()) -> None:
+        """Insert or replace the whole record (its lease and fence stay), with ``events`` in the same transaction."""
         ...
 
     def get_job(self, job_id: str) -> JobRecord | None: ...
@@ -107,7 +129,8 @@ class Storage(Protocol):
 
     def insert_job(self, job: JobRecord, idempotency_key: str | None = None, fingerprint: str = ""
                    ) -> IdempotencyHit | None:
-        """Store a new job; with a key, atomically: when the key is taken, store nothing and return it."""
+        """Store a new job and its ``queued`` event; with a key, atomically: when the key is taken,
+        store nothing and return it."""
         ...
 
     def find_idempotency_key(self, key: str) -> IdempotencyHit | None: ...
@@ -115,21 +138,43 @@ class Storage(Protocol):
     def claim_jobs(self, owner: str, limit: int, lease_s: float) -> list[JobRecord]:
         """Take up to ``limit`` queued jobs, oldest first, as running under ``owner``'s lease.
 
-        A job is handed to one claimer only, however many processes claim at once.
+        A job is handed to one claimer only, however many processes claim at once. Each claim gets
+        a new ``fence``, and its ``running`` events are appended in the same transaction.
         """
         ...
 
-    def renew_leases(self, owner: str, job_ids: list[str], lease_s: float) -> set[str]:
-        """Extend ``owner``'s leases; returns the ids among them whose cancellation was requested."""
+    def renew_leases(self, owner: str, leases: dict[str, int], lease_s: float) -> LeaseRenewal:
+        """Extend the leases of ``leases`` (job id -> fence) that are still this claim's."""
+        ...
+
+    def save_claimed(self, job: JobRecord, graph: SceneGraph | None = None, events: Sequence[NewEvent] = (),
+                     before_commit: Callable[[], None] | None = None) -> bool:
+        """Store a claimed job's record (with its graph and events) in one transaction, only while the
+        claim ``job.fence`` still holds it running; False, and nothing written, when it does not (the
+        lease expired and the job was re-queued or re-claimed). ``before_commit`` runs inside it."""
+        ...
+
+    def append_events(self, job_id: str, events: Sequence[NewEvent], fence: int | None = None) -> bool:
+        """Append events, numbered on from the job's last seq; with ``fence``, only while that claim
+        holds the job running (else False, nothing written)."""
+        ...
+
+    def read_events(self, job_id: str, after: int, limit: int) -> EventPage | None:
+        """Up to ``limit`` events with ``seq > after``, oldest first; None for an unknown job."""
+        ...
+
+    def prune_events(self, older_than_s: float) -> int:
+        """Drop stored events of finished jobs older than this; returns how many went."""
         ...
 
     def requeue_stale(self, max_attempts: int, include_live: bool) -> list[JobRecord]:
         """Running jobs whose lease expired (every running job with ``include_live``) go back to the
-        queue, or fail ``interrupted`` after ``max_attempts``; returns them as stored now."""
+        queue, or fail ``interrupted`` after ``max_attempts``, with their event; returns them as stored."""
         ...
 
     def cancel_queued(self, job_id: str) -> JobRecord | None:
-        """Cancel the job if it is still queued (no worker can claim it meanwhile); None otherwise."""
+        """Cancel the job if it is still queued (no worker can claim it meanwhile), with its error
+        event; None otherwise."""
         ...
 
     def request_cancel(self, job_id: str) -> None:

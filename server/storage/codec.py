@@ -7,10 +7,12 @@ from datetime import datetime
 
 import orjson
 
-from graphwrit3r.schemas.api import ErrorInfo, JobStatus, SceneGraphSummary
+from graphwrit3r.schemas.api import ErrorInfo, JobEvent, JobEventType, JobStatus, SceneGraphSummary
 from graphwrit3r.schemas.graph import ModelInfo, SceneGraph
 
-from .base import JobRecord, UploadedFile, utc_now
+from .base import JobRecord, NewEvent, UploadedFile, utc_now
+
+FINAL_STATUSES = tuple(s.value for s in JobStatus if s.is_final)
 
 
 def _dt(value: str | None) -> datetime | None:
@@ -103,3 +105,35 @@ def summaries(rows: list, limit: int) -> tuple[list[SceneGraphSummary], int | No
     ]
     next_cursor = rows[limit - 1][0] if len(rows) > limit else None
     return items, next_cursor
+
+
+def encode_event(data: dict) -> bytes:
+    return orjson.dumps(data)
+
+
+def decode_event(seq: int, event_type: str, data: bytes) -> JobEvent:
+    return JobEvent(seq=seq, type=JobEventType(event_type), data=orjson.loads(data))
+
+
+def queued_events() -> list[NewEvent]:
+    return [(JobEventType.STATUS, {"status": "queued"})]
+
+
+def claim_events(job: JobRecord) -> list[NewEvent]:
+    """What followers see when a worker takes the job: running (which attempt), then reading."""
+    return [(JobEventType.STATUS, {"status": "running", "attempt": job.attempts}),
+            (JobEventType.STAGE, {"stage": "read"})]
+
+
+def final_events(job: JobRecord) -> list[NewEvent]:
+    """The last event of a job that ended without a graph: its error (none for a success)."""
+    if job.error is None:
+        return []
+    return [(JobEventType.ERROR, {"status": job.status.value, "error": job.error.model_dump(mode="json")})]
+
+
+def expired_events(job: JobRecord) -> list[NewEvent]:
+    """A job taken from a dead worker: queued again (what was streamed of the run is void), or failed."""
+    if job.status is JobStatus.QUEUED:
+        return [(JobEventType.STATUS, {"status": "queued", "recovered": True})]
+    return final_events(job)

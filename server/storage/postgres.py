@@ -7,7 +7,7 @@ the database's clock, so replicas with skewed clocks agree on when a dead replic
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 
 from psycopg import Connection
@@ -16,8 +16,24 @@ from psycopg_pool import ConnectionPool
 from graphwrit3r.schemas.api import JobStatus, SceneGraphSummary
 from graphwrit3r.schemas.graph import SceneGraph
 
-from .base import GraphSource, IdempotencyHit, JobRecord
-from .codec import cancelled, claimed, decode_graph, decode_job, encode_graph, encode_job, expired, summaries
+from .base import EventPage, GraphSource, IdempotencyHit, JobRecord, LeaseRenewal, NewEvent
+from .codec import (
+    FINAL_STATUSES,
+    cancelled,
+    claim_events,
+    claimed,
+    decode_event,
+    decode_graph,
+    decode_job,
+    encode_event,
+    encode_graph,
+    encode_job,
+    expired,
+    expired_events,
+    final_events,
+    queued_events,
+    summaries,
+)
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS graphs (
@@ -47,7 +63,19 @@ CREATE TABLE IF NOT EXISTS idempotency_keys (
     job_id TEXT NOT NULL,
     created_at TIMESTAMPTZ NOT NULL
 );
+ALTER TABLE jobs ADD COLUMN IF NOT EXISTS fence BIGINT NOT NULL DEFAULT 0;
+ALTER TABLE jobs ADD COLUMN IF NOT EXISTS event_seq BIGINT NOT NULL DEFAULT 0;
+CREATE TABLE IF NOT EXISTS job_events (
+    job_id TEXT NOT NULL,
+    seq BIGINT NOT NULL,
+    type TEXT NOT NULL,
+    data BYTEA NOT NULL,
+    created_at TIMESTAMPTZ NOT NULL DEFAULT clock_timestamp(),
+    PRIMARY KEY (job_id, seq)
+);
+CREATE INDEX IF NOT EXISTS job_events_age ON job_events (created_at);
 """
+# fence: bumped by every claim, so a stale claimant's writes are refused; event_seq: the next event's seq
 UPSERT_JOB = (
     "INSERT INTO jobs (id, status, created_at, body) VALUES (%s, %s, %s, %s) ON CONFLICT (id) DO UPDATE SET"
     " status = excluded.status, created_at = excluded.created_at, body = excluded.body,"
@@ -56,11 +84,48 @@ UPSERT_JOB = (
     " cancel_requested = CASE WHEN excluded.status IN ('queued', 'running') THEN jobs.cancel_requested"
     " ELSE FALSE END"
 )
+SAVE_CLAIMED = (
+    "UPDATE jobs SET status = %(status)s, body = %(body)s,"
+    " lease_owner = CASE WHEN %(status)s = 'running' THEN lease_owner END,"
+    " lease_until = CASE WHEN %(status)s = 'running' THEN lease_until END,"
+    " cancel_requested = CASE WHEN %(status)s IN ('queued', 'running') THEN cancel_requested ELSE FALSE END"
+    " WHERE id = %(id)s AND fence = %(fence)s AND status = 'running'"
+)
+INSERT_GRAPH = (
+    "INSERT INTO graphs (id, created_at, model_name, model_version, object_count, relationship_count,"
+    " source, body) VALUES (%s, %s, %s, %s, %s, %s, %s, %s) ON CONFLICT (id) DO UPDATE SET"
+    " created_at = excluded.created_at, model_name = excluded.model_name,"
+    " model_version = excluded.model_version, object_count = excluded.object_count,"
+    " relationship_count = excluded.relationship_count, source = excluded.source, body = excluded.body"
+)
 SCHEMA_LOCK = 0x67773372  # pg_advisory_xact_lock key: replicas starting together create the tables once
 
 
 def _job_row(job: JobRecord) -> tuple:
     return (job.id, job.status.value, job.created_at, encode_job(job))
+
+
+def _graph_row(graph: SceneGraph, source: GraphSource) -> tuple:
+    return (graph.id, graph.created_at, graph.model.name, graph.model.version, len(graph.objects),
+            len(graph.relationships), source, encode_graph(graph))
+
+
+def _append(db: Connection, job_id: str, events: Sequence[NewEvent], fence: int | None = None) -> bool:
+    """Number and insert ``events`` after the job's last; with ``fence``, only for that running claim.
+
+    The counter's row lock orders concurrent appenders, so seqs commit in order for each job."""
+    guard, params = ("", ()) if fence is None else (" AND fence = %s AND status = 'running'", (fence,))
+    row = db.execute(f"UPDATE jobs SET event_seq = event_seq + %s WHERE id = %s{guard} RETURNING event_seq",
+                     (len(events), job_id, *params)).fetchone()
+    if row is None:
+        return False
+    first = row[0] - len(events)
+    if events:
+        with db.cursor() as cur:
+            cur.executemany("INSERT INTO job_events (job_id, seq, type, data) VALUES (%s, %s, %s, %s)",
+                            [(job_id, first + i, kind.value, encode_event(data))
+                             for i, (kind, data) in enumerate(events)])
+    return True
 
 
 class PostgresStorage:
@@ -84,15 +149,7 @@ class PostgresStorage:
     # graphs
     def put_graph(self, graph: SceneGraph, source: GraphSource) -> None:
         with self._pool.connection() as db:
-            db.execute(
-                "INSERT INTO graphs (id, created_at, model_name, model_version, object_count, relationship_count,"
-                " source, body) VALUES (%s, %s, %s, %s, %s, %s, %s, %s) ON CONFLICT (id) DO UPDATE SET"
-                " created_at = excluded.created_at, model_name = excluded.model_name,"
-                " model_version = excluded.model_version, object_count = excluded.object_count,"
-                " relationship_count = excluded.relationship_count, source = excluded.source, body = excluded.body",
-                (graph.id, graph.created_at, graph.model.name, graph.model.version, len(graph.objects),
-                 len(graph.relationships), source, encode_graph(graph)),
-            )
+            db.execute(INSERT_GRAPH, _graph_row(graph, source))
 
     def get_graph(self, graph_id: str) -> SceneGraph | None:
         with self._pool.connection() as db:
@@ -128,9 +185,11 @@ class PostgresStorage:
         return [decode_graph(r[0]) for r in rows]
 
     # jobs
-    def put_job(self, job: JobRecord) -> None:
-        with self._pool.connection() as db:
+    def put_job(self, job: JobRecord, events: Sequence[NewEvent] = ()) -> None:
+        with self._transaction() as db:
             db.execute(UPSERT_JOB, _job_row(job))
+            if events:
+                _append(db, job.id, events)
 
     def get_job(self, job_id: str) -> JobRecord | None:
         with self._pool.connection() as db:
@@ -163,6 +222,7 @@ class PostgresStorage:
                                      (idempotency_key,)).fetchone()
                     return IdempotencyHit(row[0], row[1])
             db.execute(UPSERT_JOB, _job_row(job))
+            _append(db, job.id, queued_events())
         return None
 
     def find_idempotency_key(self, key: str) -> IdempotencyHit | None:
@@ -178,23 +238,65 @@ class PostgresStorage:
             ).fetchall()
             jobs = [claimed(decode_job(r[0], r[1])) for r in rows]
             for job in jobs:
-                db.execute(
-                    "UPDATE jobs SET status = 'running', body = %s, lease_owner = %s,"
-                    " lease_until = clock_timestamp() + make_interval(secs => %s) WHERE id = %s",
+                job.fence = db.execute(
+                    "UPDATE jobs SET status = 'running', body = %s, lease_owner = %s, fence = fence + 1,"
+                    " lease_until = clock_timestamp() + make_interval(secs => %s) WHERE id = %s RETURNING fence",
                     (encode_job(job), owner, lease_s, job.id),
-                )
+                ).fetchone()[0]
+                _append(db, job.id, claim_events(job))
         return jobs
 
-    def renew_leases(self, owner: str, job_ids: list[str], lease_s: float) -> set[str]:
-        if not job_ids:
-            return set()
+    def renew_leases(self, owner: str, leases: dict[str, int], lease_s: float) -> LeaseRenewal:
+        if not leases:
+            return LeaseRenewal()
         with self._pool.connection() as db:
             rows = db.execute(
                 "UPDATE jobs SET lease_until = clock_timestamp() + make_interval(secs => %s)"
-                " WHERE lease_owner = %s AND status = 'running' AND id = ANY(%s) RETURNING id, cancel_requested",
-                (lease_s, owner, job_ids),
+                " FROM unnest(%s::text[], %s::bigint[]) AS held (id, fence)"
+                " WHERE jobs.id = held.id AND jobs.fence = held.fence AND jobs.status = 'running'"
+                " RETURNING jobs.id, jobs.cancel_requested",
+                (lease_s, list(leases), list(leases.values())),
             ).fetchall()
-        return {r[0] for r in rows if r[1]}
+        return LeaseRenewal(cancel={r[0] for r in rows if r[1]}, lost=set(leases) - {r[0] for r in rows})
+
+    def save_claimed(self, job: JobRecord, graph: SceneGraph | None = None, events: Sequence[NewEvent] = (),
+                     before_commit: Callable[[], None] | None = None) -> bool:
+        with self._transaction() as db:
+            written = db.execute(SAVE_CLAIMED, {"status": job.status.value, "body": encode_job(job), "id": job.id,
+                                                "fence": job.fence}).rowcount
+            if not written:
+                return False
+            if graph is not None:
+                db.execute(INSERT_GRAPH, _graph_row(graph, "inference"))
+            if events:
+                _append(db, job.id, events)
+            if before_commit is not None:
+                before_commit()
+        return True
+
+    def append_events(self, job_id: str, events: Sequence[NewEvent], fence: int | None = None) -> bool:
+        with self._transaction() as db:
+            return _append(db, job_id, events, fence)
+
+    def read_events(self, job_id: str, after: int, limit: int) -> EventPage | None:
+        with self._pool.connection() as db:
+            # the status first: a final status read here was committed with its last events
+            row = db.execute("SELECT status FROM jobs WHERE id = %s", (job_id,)).fetchone()
+            if row is None:
+                return None
+            rows = db.execute("SELECT seq, type, data FROM job_events WHERE job_id = %s AND seq > %s"
+                              " ORDER BY seq LIMIT %s", (job_id, after, limit)).fetchall()
+        return EventPage([decode_event(*r) for r in rows], row[0] in FINAL_STATUSES)
+
+    def prune_events(self, older_than_s: float) -> int:
+        with self._pool.connection() as db:
+            return db.execute(
+                "DELETE FROM job_events WHERE job_id IN (SELECT job_id FROM job_events"
+                " WHERE created_at < clock_timestamp() - make_interval(secs => %s) GROUP BY job_id"
+                " HAVING MAX(created_at) < clock_timestamp() - make_interval(secs => %s))"
+                " AND job_id IN (SELECT id FROM jobs WHERE status = ANY(%s))",
+                (older_than_s, older_than_s, list(FINAL_STATUSES)),
+            ).rowcount
 
     def requeue_stale(self, max_attempts: int, include_live: bool) -> list[JobRecord]:
         where = "status = 'running'" + ("" if include_live else
@@ -205,6 +307,7 @@ class PostgresStorage:
             jobs = [expired(decode_job(r[0], r[1]), max_attempts) for r in rows]
             for job in jobs:
                 db.execute(UPSERT_JOB, _job_row(job))
+                _append(db, job.id, expired_events(job))
         return jobs
 
     def cancel_queued(self, job_id: str) -> JobRecord | None:
@@ -215,6 +318,7 @@ class PostgresStorage:
                 return None
             job = cancelled(decode_job(row[0], row[1]))
             db.execute(UPSERT_JOB, _job_row(job))
+            _append(db, job.id, final_events(job))
         return job
 
     def request_cancel(self, job_id: str) -> None:

@@ -9,15 +9,31 @@ from __future__ import annotations
 import sqlite3
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 
 from graphwrit3r.schemas.api import JobStatus, SceneGraphSummary
 from graphwrit3r.schemas.graph import SceneGraph
 
-from .base import GraphSource, IdempotencyHit, JobRecord
-from .codec import cancelled, claimed, decode_graph, decode_job, encode_graph, encode_job, expired, summaries
+from .base import EventPage, GraphSource, IdempotencyHit, JobRecord, LeaseRenewal, NewEvent
+from .codec import (
+    FINAL_STATUSES,
+    cancelled,
+    claim_events,
+    claimed,
+    decode_event,
+    decode_graph,
+    decode_job,
+    encode_event,
+    encode_graph,
+    encode_job,
+    expired,
+    expired_events,
+    final_events,
+    queued_events,
+    summaries,
+)
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS graphs (
@@ -44,12 +60,23 @@ CREATE TABLE IF NOT EXISTS idempotency_keys (
     job_id TEXT NOT NULL,
     created_at TEXT NOT NULL
 );
+CREATE TABLE IF NOT EXISTS job_events (
+    job_id TEXT NOT NULL,
+    seq INTEGER NOT NULL,
+    type TEXT NOT NULL,
+    data BLOB NOT NULL,
+    created_at REAL NOT NULL,
+    PRIMARY KEY (job_id, seq)
+);
+CREATE INDEX IF NOT EXISTS job_events_age ON job_events (created_at);
 """
 # columns added after the first release; an older database gains them on open
 LEASE_COLUMNS = {
     "lease_owner": "TEXT",
     "lease_until": "REAL",
     "cancel_requested": "INTEGER NOT NULL DEFAULT 0",
+    "fence": "INTEGER NOT NULL DEFAULT 0",  # bumped by every claim: a stale claimant's writes are refused
+    "event_seq": "INTEGER NOT NULL DEFAULT 0",  # the seq the job's next event gets
 }
 # a stored record replaces the row's body; the lease survives only while the job stays running
 UPSERT_JOB = (
@@ -59,6 +86,36 @@ UPSERT_JOB = (
     " lease_until = CASE WHEN excluded.status = 'running' THEN jobs.lease_until END,"
     " cancel_requested = CASE WHEN excluded.status IN ('queued', 'running') THEN jobs.cancel_requested ELSE 0 END"
 )
+# a claimed job's record, written only while the claim (fence) still holds it running
+SAVE_CLAIMED = (
+    "UPDATE jobs SET status = :status, body = :body,"
+    " lease_owner = CASE WHEN :status = 'running' THEN lease_owner END,"
+    " lease_until = CASE WHEN :status = 'running' THEN lease_until END,"
+    " cancel_requested = CASE WHEN :status IN ('queued', 'running') THEN cancel_requested ELSE 0 END"
+    " WHERE id = :id AND fence = :fence AND status = 'running'"
+)
+INSERT_GRAPH = (
+    "INSERT OR REPLACE INTO graphs (id, created_at, model_name, model_version, object_count,"
+    " relationship_count, source, body) VALUES (?, ?, ?, ?, ?, ?, ?, ?)"
+)
+
+
+def _graph_row(graph: SceneGraph, source: GraphSource) -> tuple:
+    return (graph.id, graph.created_at.isoformat(), graph.model.name, graph.model.version, len(graph.objects),
+            len(graph.relationships), source, encode_graph(graph))
+
+
+def _append(db: sqlite3.Connection, job_id: str, events: Sequence[NewEvent], fence: int | None = None) -> bool:
+    """Number and insert ``events`` after the job's last; with ``fence``, only for that running claim."""
+    guard, params = ("", ()) if fence is None else (" AND fence = ? AND status = 'running'", (fence,))
+    rows = db.execute(f"UPDATE jobs SET event_seq = event_seq + ? WHERE id = ?{guard} RETURNING event_seq",
+                      (len(events), job_id, *params)).fetchall()
+    if not rows:
+        return False
+    first, now = rows[0][0] - len(events), time.time()
+    db.executemany("INSERT INTO job_events (job_id, seq, type, data, created_at) VALUES (?, ?, ?, ?, ?)",
+                   [(job_id, first + i, kind.value, encode_event(data), now) for i, (kind, data) in enumerate(events)])
+    return True
 
 
 class SQLiteStorage:
@@ -92,22 +149,8 @@ class SQLiteStorage:
 
     # graphs
     def put_graph(self, graph: SceneGraph, source: GraphSource) -> None:
-        row = (
-            graph.id,
-            graph.created_at.isoformat(),
-            graph.model.name,
-            graph.model.version,
-            len(graph.objects),
-            len(graph.relationships),
-            source,
-            encode_graph(graph),
-        )
         with self._lock:
-            self._db.execute(
-                "INSERT OR REPLACE INTO graphs (id, created_at, model_name, model_version, object_count,"
-                " relationship_count, source, body) VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
-                row,
-            )
+            self._db.execute(INSERT_GRAPH, _graph_row(graph, source))
 
     def get_graph(self, graph_id: str) -> SceneGraph | None:
         with self._lock:
@@ -150,9 +193,11 @@ class SQLiteStorage:
         return [decode_graph(r[0]) for r in rows]
 
     # jobs
-    def put_job(self, job: JobRecord) -> None:
-        with self._lock:
-            self._db.execute(UPSERT_JOB, (job.id, job.status.value, job.created_at.isoformat(), encode_job(job)))
+    def put_job(self, job: JobRecord, events: Sequence[NewEvent] = ()) -> None:
+        with self._transaction() as db:
+            db.execute(UPSERT_JOB, (job.id, job.status.value, job.created_at.isoformat(), encode_job(job)))
+            if events:
+                _append(db, job.id, events)
 
     def get_job(self, job_id: str) -> JobRecord | None:
         with self._lock:
@@ -186,6 +231,7 @@ class SQLiteStorage:
                 db.execute("INSERT INTO idempotency_keys (key, fingerprint, job_id, created_at) VALUES (?, ?, ?, ?)",
                            (idempotency_key, fingerprint, job.id, job.created_at.isoformat()))
             db.execute(UPSERT_JOB, (job.id, job.status.value, job.created_at.isoformat(), encode_job(job)))
+            _append(db, job.id, queued_events())
         return None
 
     def find_idempotency_key(self, key: str) -> IdempotencyHit | None:
@@ -201,20 +247,65 @@ class SQLiteStorage:
             jobs = [claimed(decode_job(r[0], r[1])) for r in rows]
             until = time.time() + lease_s
             for job in jobs:
-                db.execute("UPDATE jobs SET status = 'running', body = ?, lease_owner = ?, lease_until = ?"
-                           " WHERE id = ?", (encode_job(job), owner, until, job.id))
+                job.fence = db.execute(
+                    "UPDATE jobs SET status = 'running', body = ?, lease_owner = ?, lease_until = ?,"
+                    " fence = fence + 1 WHERE id = ? RETURNING fence", (encode_job(job), owner, until, job.id),
+                ).fetchall()[0][0]
+                _append(db, job.id, claim_events(job))
         return jobs
 
-    def renew_leases(self, owner: str, job_ids: list[str], lease_s: float) -> set[str]:
-        if not job_ids:
-            return set()
-        marks = ",".join("?" for _ in job_ids)
+    def renew_leases(self, owner: str, leases: dict[str, int], lease_s: float) -> LeaseRenewal:
+        cancel, lost = set(), set()
+        if not leases:
+            return LeaseRenewal()
         with self._transaction() as db:
-            db.execute(f"UPDATE jobs SET lease_until = ? WHERE lease_owner = ? AND status = 'running'"
-                       f" AND id IN ({marks})", (time.time() + lease_s, owner, *job_ids))
-            rows = db.execute(f"SELECT id FROM jobs WHERE cancel_requested = 1 AND id IN ({marks})",
-                              job_ids).fetchall()
-        return {r[0] for r in rows}
+            until = time.time() + lease_s
+            for job_id, fence in leases.items():
+                rows = db.execute("UPDATE jobs SET lease_until = ? WHERE id = ? AND fence = ? AND status = 'running'"
+                                  " RETURNING cancel_requested", (until, job_id, fence)).fetchall()
+                if not rows:
+                    lost.add(job_id)
+                elif rows[0][0]:
+                    cancel.add(job_id)
+        return LeaseRenewal(cancel=cancel, lost=lost)
+
+    def save_claimed(self, job: JobRecord, graph: SceneGraph | None = None, events: Sequence[NewEvent] = (),
+                     before_commit: Callable[[], None] | None = None) -> bool:
+        with self._transaction() as db:
+            written = db.execute(SAVE_CLAIMED, {"status": job.status.value, "body": encode_job(job), "id": job.id,
+                                                "fence": job.fence}).rowcount
+            if not written:
+                return False
+            if graph is not None:
+                db.execute(INSERT_GRAPH, _graph_row(graph, "inference"))
+            if events:
+                _append(db, job.id, events)
+            if before_commit is not None:
+                before_commit()
+        return True
+
+    def append_events(self, job_id: str, events: Sequence[NewEvent], fence: int | None = None) -> bool:
+        with self._transaction() as db:
+            return _append(db, job_id, events, fence)
+
+    def read_events(self, job_id: str, after: int, limit: int) -> EventPage | None:
+        with self._lock:
+            row = self._db.execute("SELECT status FROM jobs WHERE id = ?", (job_id,)).fetchone()
+            if row is None:
+                return None
+            rows = self._db.execute("SELECT seq, type, data FROM job_events WHERE job_id = ? AND seq > ?"
+                                    " ORDER BY seq LIMIT ?", (job_id, after, limit)).fetchall()
+        return EventPage([decode_event(*r) for r in rows], row[0] in FINAL_STATUSES)
+
+    def prune_events(self, older_than_s: float) -> int:
+        marks = ",".join("?" for _ in FINAL_STATUSES)
+        cutoff = time.time() - older_than_s
+        with self._transaction() as db:
+            return db.execute(
+                "DELETE FROM job_events WHERE job_id IN (SELECT job_id FROM job_events WHERE created_at < ?"
+                f" GROUP BY job_id HAVING MAX(created_at) < ?) AND job_id IN (SELECT id FROM jobs WHERE status IN ({marks}))",
+                (cutoff, cutoff, *FINAL_STATUSES),
+            ).rowcount
 
     def requeue_stale(self, max_attempts: int, include_live: bool) -> list[JobRecord]:
         where = "status = 'running'" + ("" if include_live else " AND (lease_until IS NULL OR lease_until < ?)")
@@ -224,6 +315,7 @@ class SQLiteStorage:
             jobs = [expired(decode_job(r[0], r[1]), max_attempts) for r in rows]
             for job in jobs:
                 db.execute(UPSERT_JOB, (job.id, job.status.value, job.created_at.isoformat(), encode_job(job)))
+                _append(db, job.id, expired_events(job))
         return jobs
 
     def cancel_queued(self, job_id: str) -> JobRecord | None:
@@ -233,6 +325,7 @@ class SQLiteStorage:
                 return None
             job = cancelled(decode_job(row[0], row[1]))
             db.execute(UPSERT_JOB, (job.id, job.status.value, job.created_at.isoformat(), encode_job(job)))
+            _append(db, job.id, final_events(job))
         return job
 
     def request_cancel(self, job_id: str) -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import shutil
+import threading
 import time
 from contextlib import contextmanager
 
@@ -41,7 +42,7 @@ def job_service(tmp_path, make_events=None, **settings):
     """A JobService on its own SQLite file and event loop; ``make_events(loop, storage)`` swaps the event log."""
     loop = asyncio.new_event_loop()
     storage = SQLiteStorage(tmp_path / "db.sqlite3")
-    events = make_events(loop, storage) if make_events else EventLog(loop, 100)
+    events = make_events(loop, storage) if make_events else EventLog(loop, storage)
     jobs = JobService(ServerSettings(data_dir=tmp_path, **settings), storage, events, ServerMetrics(), read_scan)
     try:
         yield jobs
@@ -146,23 +147,26 @@ def test_real_model_batches_queued_jobs(service, scans, tmp_path, checkpoint):
     assert [g.inputs[0].format for g in graphs] == ["ply_point_cloud", "spz", "ply_3dgs"]
 
 
-class StatusAtLastEvent(EventLog):
-    """Records the stored job status at the moment each graph or error event goes out."""
-
-    def __init__(self, loop, storage) -> None:
-        super().__init__(loop, 100)
-        self.storage = storage
-        self.seen: list[tuple[str, str]] = []
-
-    def publish(self, job_id, event_type, data):
-        if event_type.value in ("graph", "error"):
-            self.seen.append((event_type.value, self.storage.get_job(job_id).status.value))
-        super().publish(job_id, event_type, data)
-
-
 def test_the_job_is_stored_as_finished_before_its_last_event(api, scans, tmp_path):
     """A client that has the graph (or the error) and then asks for the job must not see it running."""
-    with job_service(tmp_path, make_events=StatusAtLastEvent) as jobs:
+    with job_service(tmp_path) as jobs:
+        seen: list[tuple[str, str, str]] = []  # (last event, job, its stored status when that event showed)
+        stop = threading.Event()
+
+        def watch() -> None:  # another connection, reading as a follower on another replica would
+            reader = SQLiteStorage(tmp_path / "db.sqlite3")
+            while not stop.is_set():
+                for job_id in ("ok", "bad"):
+                    page = reader.read_events(job_id, -1, 1000)
+                    last = page.events[-1] if page and page.events else None
+                    done = {(kind, job) for kind, job, _ in seen}
+                    if last is not None and last.type.value in ("graph", "error") and (last.type.value, job_id) not in done:
+                        seen.append((last.type.value, job_id, reader.get_job(job_id).status.value))
+                time.sleep(0.002)
+            reader.close()
+
+        watcher = threading.Thread(target=watch)
+        watcher.start()
         jobs.submit("ok", _upload(tmp_path, scans, "ok"), GenerateOptions(), None)
         jobs.start(api.ControlledModel())
         assert _wait(jobs, "ok").status is JobStatus.SUCCEEDED
@@ -171,5 +175,7 @@ def test_the_job_is_stored_as_finished_before_its_last_event(api, scans, tmp_pat
             f.truncate(200)
         jobs.submit("bad", broken, GenerateOptions(), None)
         assert _wait(jobs, "bad").status is JobStatus.FAILED
-        assert jobs.events.seen == [("graph", "succeeded"), ("error", "failed")]
-
+        time.sleep(0.05)
+        stop.set()
+        watcher.join()
+        assert seen == [("graph", "ok", "succeeded"), ("error", "bad", "failed")]

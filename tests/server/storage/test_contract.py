@@ -1,12 +1,12 @@
-"""The Storage contract, against SQLite and PostgreSQL alike: graphs, jobs, the claimed queue, leases,
-cancellation and idempotency keys, all surviving a reopen."""
+"""The Storage contract, against SQLite and PostgreSQL alike: graphs, jobs, the claimed queue, leases and
+their fencing, job events, cancellation and idempotency keys, all surviving a reopen."""
 
 from __future__ import annotations
 
 import threading
 import time
 
-from graphwrit3r.schemas.api import ErrorInfo, JobStatus
+from graphwrit3r.schemas.api import ErrorInfo, JobEventType, JobStatus
 from graphwrit3r.schemas.graph import Relationship, SceneGraph, SceneObject
 from graphwrit3r.server.storage import JobRecord, UploadedFile
 
@@ -97,16 +97,18 @@ def test_an_expired_lease_returns_the_job_then_fails_it_after_max_attempts(open_
     storage.insert_job(JobRecord(id="j"))
     storage.insert_job(JobRecord(id="kept"))
     assert [j.id for j in storage.claim_jobs("dead-replica", 1, 0.3)] == ["j"]
-    assert [j.id for j in storage.claim_jobs("live-replica", 1, 0.3)] == ["kept"]
+    [kept] = storage.claim_jobs("live-replica", 1, 0.3)
+    assert kept.id == "kept" and kept.fence == 1
     time.sleep(0.15)
-    assert storage.renew_leases("live-replica", ["kept"], 30.0) == set()
+    renewal = storage.renew_leases("live-replica", {"kept": kept.fence}, 30.0)
+    assert renewal.cancel == set() and renewal.lost == set()
     assert storage.requeue_stale(2, include_live=False) == []  # neither lease has run out yet
     time.sleep(0.4)
     back = storage.requeue_stale(2, include_live=False)
     assert [(j.id, j.status) for j in back] == [("j", JobStatus.QUEUED)]  # the renewed one stays running
     assert storage.get_job("kept").status is JobStatus.RUNNING
     again = storage.claim_jobs("another", 5, 0.1)
-    assert [(j.id, j.attempts) for j in again] == [("j", 2)]
+    assert [(j.id, j.attempts, j.fence) for j in again] == [("j", 2, 2)]
     time.sleep(0.3)
     failed = storage.requeue_stale(2, include_live=False)
     assert [(j.id, j.status, j.error.code) for j in failed] == [("j", JobStatus.FAILED, "interrupted")]
@@ -122,15 +124,17 @@ def test_cancel_queued_only_while_queued_and_cancel_requests_reach_the_lease_hol
     done = storage.cancel_queued("q")
     assert done is not None and done.status is JobStatus.CANCELLED and done.error.code == "cancelled"
     assert storage.get_job("q").status is JobStatus.CANCELLED and storage.cancel_queued("q") is None
-    assert [j.id for j in storage.claim_jobs("w", 5, 30.0)] == ["r"]
-    assert storage.cancel_queued("r") is None
-    assert storage.renew_leases("w", ["r"], 30.0) == set()
+    [claim] = storage.claim_jobs("w", 5, 30.0)
+    assert claim.id == "r" and storage.cancel_queued("r") is None
+    lease = {"r": claim.fence}
+    assert storage.renew_leases("w", lease, 30.0).cancel == set()
     storage.request_cancel("r")
-    assert storage.renew_leases("w", ["r"], 30.0) == {"r"}
-    job = storage.get_job("r")
-    job.status = JobStatus.CANCELLED
-    storage.put_job(job)  # a final status clears the lease and the request
-    assert storage.renew_leases("w", ["r"], 30.0) == set()
+    assert storage.renew_leases("w", lease, 30.0).cancel == {"r"}
+    claim.status = JobStatus.CANCELLED
+    assert storage.save_claimed(claim)  # a final status clears the lease and the request
+    renewal = storage.renew_leases("w", lease, 30.0)
+    assert renewal.cancel == set() and renewal.lost == {"r"}
+    assert [e.type for e in storage.read_events("q", -1, 10).events] == [JobEventType.STATUS, JobEventType.ERROR]
 
 
 def test_idempotency_keys_are_atomic_and_survive_reopen(open_store):
@@ -151,3 +155,96 @@ def test_idempotency_keys_are_atomic_and_survive_reopen(open_store):
     reopened = open_store()
     found = reopened.find_idempotency_key("key-1")
     assert found is not None and found.job_id == "first" and reopened.find_idempotency_key("nope") is None
+
+
+def _kinds(page) -> list[tuple[int, str]]:
+    return [(e.seq, e.type.value) for e in page.events]
+
+
+def test_events_are_numbered_per_job_stored_with_transitions_and_read_after_a_seq(open_store):
+    storage = open_store()
+    storage.insert_job(JobRecord(id="j"))
+    storage.insert_job(JobRecord(id="other"))
+    [job] = storage.claim_jobs("w", 1, 30.0)
+    assert storage.append_events("j", [(JobEventType.PROGRESS, {"tokens": t}) for t in (5, 9)], fence=job.fence)
+    page = storage.read_events("j", -1, 100)
+    assert _kinds(page) == [(0, "status"), (1, "status"), (2, "stage"), (3, "progress"), (4, "progress")]
+    assert page.events[1].data == {"status": "running", "attempt": 1} and not page.final
+    assert _kinds(storage.read_events("j", 2, 1)) == [(3, "progress")]
+    graph = _graph("chair")
+    job.status, job.graph_id = JobStatus.SUCCEEDED, graph.id
+    assert storage.save_claimed(job, graph, [(JobEventType.GRAPH, {"graph_id": graph.id})])
+    storage.close()
+    reopened = open_store()
+    page = reopened.read_events("j", 3, 100)
+    assert _kinds(page) == [(4, "progress"), (5, "graph")] and page.final
+    assert page.events[-1].data == {"graph_id": graph.id} and reopened.get_graph(graph.id) == graph
+    assert _kinds(reopened.read_events("other", -1, 100)) == [(0, "status")]  # each job counts from 0
+    assert reopened.read_events("nope", -1, 10) is None
+
+
+def test_concurrent_appenders_get_contiguous_seqs(open_store):
+    first, second = open_store(), open_store()
+    first.insert_job(JobRecord(id="j"))
+
+    def append(store, offset: int) -> None:
+        for i in range(30):
+            assert store.append_events("j", [(JobEventType.PROGRESS, {"tokens": offset + i})])
+
+    threads = [threading.Thread(target=append, args=(store, n * 100)) for n, store in enumerate((first, second))]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    events = second.read_events("j", -1, 1000).events
+    assert [e.seq for e in events] == list(range(61))
+    for offset in (0, 100):  # each writer's events in its own order
+        mine = [e.data["tokens"] for e in events[1:] if offset <= e.data["tokens"] < offset + 100]
+        assert mine == list(range(offset, offset + 30))
+
+
+def test_a_claim_whose_lease_ran_out_cannot_write_over_the_rerun(open_store):
+    """The slow worker is alive but lost its lease: its record, graph and events are all refused."""
+    slow_db, fast_db = open_store(), open_store()
+    slow_db.insert_job(JobRecord(id="j"))
+    [slow] = slow_db.claim_jobs("slow", 1, 0.2)
+    time.sleep(0.35)
+    assert [j.status for j in fast_db.requeue_stale(3, include_live=False)] == [JobStatus.QUEUED]
+    slow.stage = "decode"
+    assert not slow_db.save_claimed(slow)  # re-queued, not yet re-claimed
+    [fast] = fast_db.claim_jobs("fast", 1, 30.0)
+    assert fast.fence == slow.fence + 1 and fast.attempts == 2
+    assert slow_db.renew_leases("slow", {"j": slow.fence}, 30.0).lost == {"j"}
+    assert not slow_db.append_events("j", [(JobEventType.OBJECT, {"object": {}})], fence=slow.fence)
+    late = _graph("slow-result")
+    slow.status, slow.graph_id = JobStatus.SUCCEEDED, late.id
+    wrote: list[str] = []
+    assert not slow_db.save_claimed(slow, late, [(JobEventType.GRAPH, {"graph_id": late.id})],
+                                    before_commit=lambda: wrote.append("slow"))
+    assert fast_db.append_events("j", [(JobEventType.PROGRESS, {"tokens": 1})], fence=fast.fence)
+    result = _graph("fast-result")
+    fast.status, fast.graph_id = JobStatus.SUCCEEDED, result.id
+    assert fast_db.save_claimed(fast, result, [(JobEventType.GRAPH, {"graph_id": result.id})],
+                                before_commit=lambda: wrote.append("fast"))
+    assert not slow_db.save_claimed(slow, late)  # nor after the re-run finished
+    assert wrote == ["fast"]
+    stored = slow_db.get_job("j")
+    assert stored.status is JobStatus.SUCCEEDED and stored.graph_id == result.id and stored.attempts == 2
+    assert slow_db.get_graph(late.id) is None and slow_db.count_graphs() == 1
+    page = slow_db.read_events("j", -1, 100)
+    assert [e.data.get("status") for e in page.events if e.type is JobEventType.STATUS] == [
+        "queued", "running", "queued", "running"]
+    assert [e.seq for e in page.events] == list(range(len(page.events)))
+    assert [e.data for e in page.events if e.type is JobEventType.GRAPH] == [{"graph_id": result.id}]
+
+
+def test_events_of_long_finished_jobs_are_pruned(open_store):
+    storage = open_store()
+    for job_id in ("done", "live"):
+        storage.insert_job(JobRecord(id=job_id))
+    assert storage.cancel_queued("done") is not None
+    time.sleep(0.05)
+    assert storage.prune_events(3600) == 0
+    assert storage.prune_events(0.01) == 2  # the finished job's queued and error events
+    assert storage.read_events("done", -1, 10).events == []
+    assert len(storage.read_events("live", -1, 10).events) == 1
