@@ -10,8 +10,10 @@ from contextlib import contextmanager
 
 import pytest
 
+from graphwrit3r.model import DecodeEvent
 from graphwrit3r.model.io import read_scan
-from graphwrit3r.schemas.api import JobStatus
+from graphwrit3r.schemas.api import JobEventType, JobStatus
+from graphwrit3r.schemas.graph import ModelInfo, SceneGraph, SceneObject
 from graphwrit3r.schemas.options import GenerateOptions
 from graphwrit3r.server.errors import ApiError
 from graphwrit3r.server.events import EventLog
@@ -19,6 +21,7 @@ from graphwrit3r.server.jobs import JobService
 from graphwrit3r.server.metrics import ServerMetrics
 from graphwrit3r.server.settings import ServerSettings
 from graphwrit3r.server.storage import JobRecord, SQLiteStorage, UploadedFile
+from graphwrit3r.server.storage.base import LeaseRenewal
 
 
 class BrokenModel:
@@ -38,10 +41,11 @@ class BrokenModel:
 
 
 @contextmanager
-def job_service(tmp_path, make_events=None, **settings):
-    """A JobService on its own SQLite file and event loop; ``make_events(loop, storage)`` swaps the event log."""
+def job_service(tmp_path, make_events=None, storage=None, **settings):
+    """A JobService on its own SQLite file (or ``storage``) and event loop; ``make_events(loop, storage)``
+    swaps the event log."""
     loop = asyncio.new_event_loop()
-    storage = SQLiteStorage(tmp_path / "db.sqlite3")
+    storage = storage or SQLiteStorage(tmp_path / "db.sqlite3")
     events = make_events(loop, storage) if make_events else EventLog(loop, storage)
     jobs = JobService(ServerSettings(data_dir=tmp_path, **settings), storage, events, ServerMetrics(), read_scan)
     try:
@@ -179,3 +183,61 @@ def test_the_job_is_stored_as_finished_before_its_last_event(api, scans, tmp_pat
         stop.set()
         watcher.join()
         assert seen == [("graph", "ok", "succeeded"), ("error", "bad", "failed")]
+
+
+class StallingModel:
+    """One long decode step that does not look at ``should_stop`` (a slow GPU kernel): the worker is alive
+    but cannot notice anything until the step ends, then yields its own graph (one ``stale`` object)."""
+
+    info = ModelInfo(name="stalling-fake", version="1")
+
+    def __init__(self) -> None:
+        self.started, self.release = threading.Event(), threading.Event()
+
+    def warmup(self) -> None:
+        pass
+
+    def stream(self, point_cloud=None, gaussians=None, options=None, inputs=None, should_stop=None):
+        yield DecodeEvent("stage", {"stage": "decode"})
+        self.started.set()
+        self.release.wait(60)
+        graph = SceneGraph(model=self.info, inputs=inputs or [],
+                           objects=[SceneObject(id=0, label="stale", center=(0, 0, 0), size=(1, 1, 1), yaw=0.0)])
+        yield DecodeEvent("graph", {"graph": graph.model_dump(mode="json")})
+
+
+class StalledHeartbeat(SQLiteStorage):
+    """A process whose heartbeats stop reaching the database (paused, or cut off from it): its leases run out
+    while its worker still runs."""
+
+    def renew_leases(self, owner, leases, lease_s):
+        return LeaseRenewal()
+
+
+def test_a_worker_whose_lease_ran_out_cannot_overwrite_the_rerun(api, scans, tmp_path):
+    """Two replicas on one database: the slow one's lease expires mid-decode, the other re-runs the job;
+    when the slow one finally ends, its graph, status and events are all refused."""
+    slow_model = StallingModel()
+    stalled = StalledHeartbeat(tmp_path / "db.sqlite3")
+    with job_service(tmp_path, storage=stalled, lease_s=0.5) as slow, job_service(tmp_path, lease_s=0.5) as fast:
+        slow.submit("j", _upload(tmp_path, scans, "j"), GenerateOptions(), None)
+        slow.start(slow_model)
+        assert slow_model.started.wait(60)
+        fast.start(api.ControlledModel())  # its heartbeat takes the expired job back, its worker re-runs it
+        rerun = _wait(fast, "j")
+        assert rerun.status is JobStatus.SUCCEEDED and rerun.attempts == 2
+        slow_model.release.set()
+        lost = slow.metrics.jobs.labels("lease_lost")
+        deadline = time.monotonic() + 60
+        while lost._value.get() < 1 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert lost._value.get() == 1 and slow.metrics.jobs.labels("succeeded")._value.get() == 0
+        stored = fast.get("j")
+        assert (stored.status, stored.graph_id, stored.attempts) == (JobStatus.SUCCEEDED, rerun.graph_id, 2)
+        assert [o.label for o in fast.storage.get_graph(rerun.graph_id).objects] == ["floor", "chair"]
+        assert fast.storage.count_graphs() == 1  # the stale graph was never stored
+        events = fast.storage.read_events("j", -1, 1000).events
+        assert [e.seq for e in events] == list(range(len(events)))
+        assert [e.data for e in events if e.type is JobEventType.GRAPH] == [{"graph_id": rerun.graph_id}]
+        assert [e.data["status"] for e in events if e.type is JobEventType.STATUS] == [
+            "queued", "running", "queued", "running"]
