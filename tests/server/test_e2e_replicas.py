@@ -1,6 +1,6 @@
-"""Two real server processes sharing one PostgreSQL database and one data directory (uploads): a job
-submitted on one is streamed from the other, and a stream cut by the death of its process resumes
-with ``Last-Event-ID`` on the survivor with no event lost or repeated."""
+"""Two real server processes sharing one database (a SQLite file, or PostgreSQL) and one data directory
+(uploads): a job submitted on one is streamed from the other, and a stream cut by the death of its
+process resumes with ``Last-Event-ID`` on the survivor with no event lost or repeated."""
 
 from __future__ import annotations
 
@@ -11,6 +11,8 @@ import orjson
 import pytest
 
 from graphwrit3r.clients.local_server import LocalServer
+
+pytestmark = pytest.mark.timeout(900)  # two server processes start at once: minutes on a loaded machine
 
 OPTIONS = '{"max_objects": 3, "max_relationships": 3, "max_new_tokens": 200, "seed": 0}'
 
@@ -40,11 +42,14 @@ def _stream(client: httpx.Client, url: str, after: int | None = None, stop_after
     return seen
 
 
-@pytest.fixture
-def replicas(checkpoint, postgres_url, tmp_path):
-    shared = tmp_path / "shared"
-    env = {"GRAPHWRIT3R_DATABASE_URL": postgres_url, "GRAPHWRIT3R_LEASE_S": "1", "GRAPHWRIT3R_EVENT_POLL_S": "0.05",
-           "GRAPHWRIT3R_QUEUE_POLL_S": "0.2", "GRAPHWRIT3R_SHUTDOWN_GRACE_S": "5"}
+@pytest.fixture(params=["sqlite", "postgres"])
+def replicas(request, checkpoint, tmp_path):
+    """Both servers start at once (a SQLite server takes back every running job when it starts)."""
+    shared = tmp_path / "shared"  # with SQLite, the database file lies in it too
+    env = {"GRAPHWRIT3R_LEASE_S": "1", "GRAPHWRIT3R_EVENT_POLL_S": "0.05", "GRAPHWRIT3R_QUEUE_POLL_S": "0.2",
+           "GRAPHWRIT3R_SHUTDOWN_GRACE_S": "5"}
+    if request.param == "postgres":
+        env["GRAPHWRIT3R_DATABASE_URL"] = request.getfixturevalue("postgres_url")
     servers = [LocalServer(checkpoint, data_dir=tmp_path / name, extra_args=("--data-dir", str(shared)), env=env)
                for name in ("a", "b")]
     for server in servers:  # both start up at once
