@@ -96,14 +96,14 @@ def test_an_expired_lease_returns_the_job_then_fails_it_after_max_attempts(open_
     storage = open_store()
     storage.insert_job(JobRecord(id="j"))
     storage.insert_job(JobRecord(id="kept"))
-    assert [j.id for j in storage.claim_jobs("dead-replica", 1, 0.3)] == ["j"]
-    [kept] = storage.claim_jobs("live-replica", 1, 0.3)
+    lease_s = 2.0  # long enough that a loaded machine gets from the claims to the first check within it
+    assert [j.id for j in storage.claim_jobs("dead-replica", 1, lease_s)] == ["j"]
+    [kept] = storage.claim_jobs("live-replica", 1, lease_s)
     assert kept.id == "kept" and kept.fence == 1
-    time.sleep(0.15)
     renewal = storage.renew_leases("live-replica", {"kept": kept.fence}, 30.0)
     assert renewal.cancel == set() and renewal.lost == set()
     assert storage.requeue_stale(2, include_live=False) == []  # neither lease has run out yet
-    time.sleep(0.4)
+    time.sleep(lease_s + 0.2)
     back = storage.requeue_stale(2, include_live=False)
     assert [(j.id, j.status) for j in back] == [("j", JobStatus.QUEUED)]  # the renewed one stays running
     assert storage.get_job("kept").status is JobStatus.RUNNING
