@@ -31,6 +31,7 @@ from .routes import health, jobs, previews, query, scene_graphs
 from .settings import ServerSettings
 from .state import ServerState
 from .storage import Storage, open_storage
+from .upload_store import DirectoryUploadStore, UploadStore
 
 log = logging.getLogger("graphwrit3r.server")
 
@@ -69,8 +70,10 @@ def create_app(
     model_loader: ModelLoader = _default_loader,
     reader: ScanReader | None = None,
     storage: Storage | None = None,
+    upload_store: UploadStore | None = None,
 ) -> FastAPI:
-    """Build the server. Pass ``model`` to serve an already-loaded model (the CLI and tests do)."""
+    """Build the server. Pass ``model`` to serve an already-loaded model (the CLI and tests do);
+    ``upload_store`` replaces the upload directory (``data_dir/uploads``)."""
     settings = settings or ServerSettings()
     state = ServerState(settings=settings, metrics=ServerMetrics())
 
@@ -80,7 +83,9 @@ def create_app(
         settings.uploads_dir.mkdir(parents=True, exist_ok=True)
         state.storage = storage or open_storage(settings.database_url, settings.database_path)
         state.events = EventLog(asyncio.get_running_loop(), state.storage, settings.event_poll_s)
-        state.jobs = JobService(settings, state.storage, state.events, state.metrics, reader or default_scan_reader(settings.max_upload_bytes, settings.max_points))
+        state.jobs = JobService(settings, state.storage, state.events, state.metrics,
+                                reader or default_scan_reader(settings.max_upload_bytes, settings.max_points),
+                                upload_store or DirectoryUploadStore(settings.uploads_dir))
         state.jobs.recover()
         loader_thread = threading.Thread(target=_bring_up_model, args=(state, model, model_loader),
                                          name="graphwrit3r-model-load", daemon=True)

@@ -33,6 +33,7 @@ from .model_protocol import BatchGenerate, ReplicaLost, ScanReader, SceneGraphMo
 from .previews import PreviewStore
 from .settings import ServerSettings
 from .storage.base import IdempotencyHit, JobRecord, NewEvent, Storage, UploadedFile, utc_now
+from .upload_store import DirectoryUploadStore, UploadStore
 
 log = logging.getLogger("graphwrit3r.server.jobs")
 
@@ -79,11 +80,12 @@ class _Abort(Exception):
         self.outcome = outcome
 
 
-def read_uploads(reader: ScanReader, files: list[UploadedFile]) -> PreparedScan:
+def read_uploads(reader: ScanReader, files: list[UploadedFile], store: UploadStore) -> PreparedScan:
     """Read each uploaded file with the readers; raises ScanFormatError with the readers' codes."""
     prepared = PreparedScan()
     for upload in files:
-        scan = reader(Path(upload.path))
+        with store.local(upload.path) as path:
+            scan = reader(path)
         if upload.modality == "gaussians":
             if not isinstance(scan, GaussianSplat):
                 raise ScanFormatError(
@@ -115,8 +117,10 @@ class JobService:
         events: EventLog,
         metrics: ServerMetrics,
         reader: ScanReader,
+        uploads: UploadStore | None = None,
     ) -> None:
         self.settings = settings
+        self.uploads = uploads or DirectoryUploadStore(settings.uploads_dir)
         self.storage = storage
         self.events = events
         self.metrics = metrics
@@ -145,7 +149,7 @@ class JobService:
         """
         self._settle_stale(include_live=not self.storage.shared)
         for job in self.storage.jobs_with_status([JobStatus.QUEUED]):
-            missing = [f.filename for f in job.files if not Path(f.path).is_file()]
+            missing = [f.filename for f in job.files if not self.uploads.exists(f.path)]
             if missing:
                 self._finish(job, JobStatus.FAILED, ErrorInfo(
                     code="upload_missing", message="uploaded scan is gone from disk", details={"files": missing}
@@ -249,7 +253,7 @@ class JobService:
                            {"max_concurrent_reads": self.settings.max_concurrent_reads},
                            headers={"Retry-After": str(self.settings.retry_after_s)})
         try:
-            return read_uploads(self.reader, files)
+            return read_uploads(self.reader, files, self.uploads)
         finally:
             release_free_memory()  # before the slot is free: the next read must not stack on unreturned pages
             self._read_slots.release()
@@ -427,7 +431,7 @@ class JobService:
     def _prepare(self, job: JobRecord, prepared: PreparedScan | None) -> PreparedScan:
         started = time.monotonic()
         if prepared is None:
-            prepared = read_uploads(self.reader, job.files)
+            prepared = read_uploads(self.reader, job.files, self.uploads)
         self.metrics.stage_seconds.labels("read").observe(time.monotonic() - started)
         for entry in prepared.inputs:
             self.metrics.scan_elements.labels(entry.modality).observe(entry.kept)
@@ -682,4 +686,4 @@ class JobService:
         if self.settings.retain_uploads:
             return
         for upload in job.files:
-            Path(upload.path).unlink(missing_ok=True)
+            self.uploads.delete(upload.path)

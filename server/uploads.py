@@ -1,7 +1,8 @@
 """Stream a multipart upload straight to disk, enforcing the size limit as bytes arrive.
 
 Starlette's form parser would spool whole files before a route sees them; this reads the body
-chunk by chunk, writes each scan part to its own file, and stops at the first byte over the limit.
+chunk by chunk, writes each scan part to its own staging file of the upload store, and stops at the
+first byte over the limit. Only a complete upload is handed to the store.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from starlette.requests import ClientDisconnect, Request
 
 from .errors import ApiError, UploadAborted
 from .storage.base import UploadedFile
+from .upload_store import UploadStore
 
 SCAN_FIELDS = ("point_cloud", "gaussians")
 OPTIONS_FIELD = "options"
@@ -42,8 +44,8 @@ def safe_suffix(filename: str) -> str:
 class _PartSink:
     """Callbacks for python-multipart: one open file (or options buffer) per part."""
 
-    def __init__(self, dest_dir: Path, prefix: str, max_options_bytes: int) -> None:
-        self.dest_dir = dest_dir
+    def __init__(self, store: UploadStore, prefix: str, max_options_bytes: int) -> None:
+        self.store = store
         self.prefix = prefix
         self.max_options_bytes = max_options_bytes
         self.result = ParsedUpload()
@@ -94,7 +96,7 @@ class _PartSink:
             return
         filename = params.get(b"filename", b"").decode("utf-8", "replace") or name
         self._hash.update(b"\0filename\0" + filename.encode("utf-8", "replace"))
-        path = self.dest_dir / f"{self.prefix}-{name}{safe_suffix(filename)}"
+        path = self.store.staging_path(f"{self.prefix}-{name}{safe_suffix(filename)}")
         self._file = open(path, "wb")  # noqa: SIM115 - closed in _part_end / close()
         self._upload = UploadedFile(modality=name, path=str(path), filename=filename[:256], size=0)  # type: ignore[arg-type]
 
@@ -149,13 +151,14 @@ async def _chunks(request: Request, idle_timeout_s: float):
 
 
 async def receive_upload(
-    request: Request, dest_dir: Path, prefix: str, max_bytes: int, max_options_bytes: int,
+    request: Request, store: UploadStore, prefix: str, max_bytes: int, max_options_bytes: int,
     body_timeout_s: float = 60.0,
 ) -> ParsedUpload:
     """Parse ``multipart/form-data`` from the request stream; 413 as soon as ``max_bytes`` is passed.
 
     A client that disconnects raises :class:`UploadAborted`; one that stalls for ``body_timeout_s``
-    gets 408 ``body_timeout``. Either way the partial files are removed.
+    gets 408 ``body_timeout``. Either way the partial files are removed. The files' ``path`` are the
+    store's references.
     """
     content_type, params = parse_options_header(request.headers.get("content-type", ""))
     if content_type != b"multipart/form-data" or not params.get(b"boundary"):
@@ -165,8 +168,7 @@ async def receive_upload(
     if declared is not None and declared.isdigit() and int(declared) > max_bytes:
         raise ApiError(413, "file_too_large", f"upload of {declared} bytes exceeds the {max_bytes}-byte limit",
                        {"limit_bytes": max_bytes, "content_length": int(declared)})
-    dest_dir.mkdir(parents=True, exist_ok=True)
-    sink = _PartSink(dest_dir, prefix, max_options_bytes)
+    sink = _PartSink(store, prefix, max_options_bytes)
     parser = MultipartParser(params[b"boundary"], sink.callbacks())
     received, pending = 0, bytearray()
     try:
@@ -185,6 +187,7 @@ async def receive_upload(
         if sink._name is not None and sink._file is not None:
             raise ApiError(422, "malformed_multipart", "the multipart body ended inside a part")
         sink.result.digest = sink._hash.hexdigest()
+        await run_in_threadpool(_keep_all, store, sink.result.files)
     except MultipartParseError as exc:
         sink.close()
         _remove(sink.written_paths())
@@ -198,6 +201,21 @@ async def receive_upload(
         _remove(sink.written_paths())
         raise
     return sink.result
+
+
+def _keep_all(store: UploadStore, files: list[UploadedFile]) -> None:
+    """Hand every staged part to the store; on a failure, what was stored already is deleted again."""
+    kept: list[str] = []
+    try:
+        for upload in files:
+            ref = store.keep(Path(upload.path))
+            if ref != upload.path:
+                kept.append(ref)
+            upload.path = ref
+    except BaseException:
+        for ref in kept:
+            store.delete(ref)
+        raise
 
 
 def _remove(paths: list[Path]) -> None:

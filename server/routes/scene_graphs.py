@@ -79,11 +79,9 @@ def _parse_options(raw: bytes | None) -> GenerateOptions:
         raise ApiError(422, "invalid_options", "options failed validation", {"errors": problems}) from None
 
 
-def _discard(files: list[UploadedFile]) -> None:
-    from pathlib import Path as FsPath
-
+def _discard(jobs: JobService, files: list[UploadedFile]) -> None:
     for upload in files:
-        FsPath(upload.path).unlink(missing_ok=True)
+        jobs.uploads.delete(upload.path)
 
 
 @router.post(
@@ -119,7 +117,7 @@ async def create_scene_graph(
     job_id = uuid.uuid4().hex
     jobs.check_accepting()  # a draining or full server says so before taking the body
     upload = await receive_upload(
-        request, settings.uploads_dir, job_id, settings.max_upload_bytes, settings.max_options_bytes,
+        request, jobs.uploads, job_id, settings.max_upload_bytes, settings.max_options_bytes,
         settings.body_timeout_s,
     )
     replayed = False
@@ -141,9 +139,9 @@ async def create_scene_graph(
             job, created = jobs.submit_once(job_id, upload.files, options, prepared, idempotency_key, fingerprint)
             replayed = not created  # a concurrent request with the same key got there first
         if replayed:
-            _discard(upload.files)
+            _discard(jobs, upload.files)
     except BaseException:
-        _discard(upload.files)
+        _discard(jobs, upload.files)
         raise
     job_id = job.id
     status_url, events_url = f"/v1/jobs/{job_id}", f"/v1/jobs/{job_id}/events"
