@@ -116,6 +116,9 @@ def _run_ray(args: argparse.Namespace, settings) -> int:
     import signal
     import threading
 
+    from .serve_overload import install_in_environment
+
+    install_in_environment(settings.retry_after_s)  # the proxy's own 503s get Retry-After (a local cluster)
     ray.init(address=args.ray_address, include_dashboard=False)
     serve.start(http_options={"host": settings.host, "port": settings.port})
     overrides = settings.model_dump(mode="json", exclude={"model_dir", "device", "dtype", "host", "port"},

@@ -26,11 +26,13 @@ def cluster(checkpoint, tmp_path_factory):
     from ray import serve
 
     from graphwrit3r.clients.local_server import free_port
+    from graphwrit3r.server.serve_overload import install_in_environment
     from graphwrit3r.server.serve_ray import build_app
 
     os.environ.setdefault("RAY_SERVE_PROXY_READY_CHECK_TIMEOUT_S", "120")  # slow starts on loaded machines
     data_dir = tmp_path_factory.mktemp("ray-data")
     port = free_port()
+    install_in_environment(5)  # the proxy's own 503s answered with Retry-After, as `serve --ray` does
     ray.init(num_cpus=2, object_store_memory=200 * 1024 * 1024, include_dashboard=False, log_to_driver=False)
     serve.start(http_options={"host": "127.0.0.1", "port": port})
     app = build_app({"model_dir": str(checkpoint), "num_replicas": 2, "num_cpus": 0.5, "max_batch": 4,
