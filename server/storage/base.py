@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
-from typing import Literal, Protocol
+from typing import Any, Literal, Protocol
 
 from graphwrit3r.schemas.api import ErrorInfo, Job, JobEvent, JobEventType, JobStatus, SceneGraphSummary
 from graphwrit3r.schemas.graph import SceneGraph
