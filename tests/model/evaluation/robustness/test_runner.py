@@ -94,7 +94,7 @@ def test_bench_cli_runs_end_to_end_on_a_tiny_model(tiny_checkpoint, tmp_path, ca
     spec.loader.exec_module(bench)
     out = tmp_path / "robustness.json"
     argv = ["--model", str(tiny_checkpoint), "--rooms", "1", "--conditions", "y_down,no_such_field",
-            "--max-new-tokens", "48", "--up-axis", "auto", "--points", "5000", "--out", str(out)]
+            "--max-new-tokens", "48", "--up-axis", "z", "--points", "5000", "--out", str(out)]
     assert bench.main(argv) == 2  # an unknown condition is refused before any work
     argv[argv.index("y_down,no_such_field")] = "y_down"
     assert bench.main(argv) == 0
@@ -102,5 +102,5 @@ def test_bench_cli_runs_end_to_end_on_a_tiny_model(tiny_checkpoint, tmp_path, ca
     rows = document["modalities"]["pcd"]
     assert [r["condition"] for r in rows] == ["clean", "y_down"]
     assert all(r["rooms"] == 1 and 0.0 <= r[F1_KEY] <= 1.0 for r in rows)
-    assert document["options"]["up_axis"] == "auto" and document["preset"] == "v3"
+    assert document["options"]["up_axis"] == "z" and document["preset"] == "v3"
     assert "y_down" in capsys.readouterr().out
