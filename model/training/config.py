@@ -7,7 +7,6 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 
-
 @dataclass
 class TrainConfig:
     """One training run. Everything that changes results is here and saved beside the checkpoints."""
