@@ -11,13 +11,10 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from graphwrit3r import __version__
 from graphwrit3r.cli_output import EXIT_BAD_INPUT, EXIT_BROKEN_PIPE, EXIT_USAGE, USAGE_CODE
-from graphwrit3r.model.io import write_point_cloud_ply
-from graphwrit3r.model.io.types import PointCloud
 
 
 def graphwrit3r(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
@@ -28,14 +25,6 @@ def last_error(stderr: str) -> dict:
     body = json.loads(stderr.strip().splitlines()[-1])
     assert set(body) == {"error"} and body["error"]["message"]
     return body["error"]
-
-
-@pytest.fixture(scope="module")
-def small_ply(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    rng = np.random.default_rng(0)
-    path = tmp_path_factory.mktemp("scan") / "room.ply"
-    write_point_cloud_ply(path, PointCloud(xyz=rng.random((200, 3), np.float32), rgb=rng.random((200, 3), np.float32)))
-    return path
 
 
 @pytest.mark.parametrize("argv", [["--version"], ["inspect", "--version"], ["list", "--version"]])

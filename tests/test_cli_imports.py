@@ -14,12 +14,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from graphwrit3r.cli import COMMANDS
-from graphwrit3r.model.io import write_point_cloud_ply
-from graphwrit3r.model.io.types import PointCloud
 
 HEAVY = ("torch", "transformers", "llguidance", "safetensors")
 
@@ -46,14 +43,6 @@ def heavy_modules(tmp_path: Path, *argv: str) -> tuple[object, list[str]]:
                    timeout=180, check=False)
     body = json.loads(report.read_text())
     return body["code"], body["loaded"]
-
-
-@pytest.fixture(scope="module")
-def small_ply(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    rng = np.random.default_rng(0)
-    path = tmp_path_factory.mktemp("scan") / "room.ply"
-    write_point_cloud_ply(path, PointCloud(xyz=rng.random((200, 3), np.float32), rgb=rng.random((200, 3), np.float32)))
-    return path
 
 
 @pytest.mark.parametrize("argv", [["--help"], *([name, "--help"] for name in COMMANDS)])
