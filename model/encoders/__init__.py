@@ -14,17 +14,43 @@ for SpatialLM's single-scene, min-0 inputs except the first:
 * the pooled mean coordinate (which feeds nothing) is not computed.
 """
 
+from importlib import import_module
+from typing import TYPE_CHECKING
+
 from graphwrit3r.model.encoders.config import PRESETS, EncoderConfig, encoder_config
 from graphwrit3r.model.encoders.errors import EncoderInputError
-from graphwrit3r.model.encoders.features import point_features, splat_features
-from graphwrit3r.model.encoders.sonata import (
-    EncoderOutput,
-    FineCells,
-    SonataEncoder,
-    build_point_encoder,
-    build_splat_encoder,
-    spatiallm_encoder_state,
-)
+
+if TYPE_CHECKING:
+    from graphwrit3r.model.encoders.features import point_features, splat_features
+    from graphwrit3r.model.encoders.sonata import (
+        EncoderOutput,
+        FineCells,
+        SonataEncoder,
+        build_point_encoder,
+        build_splat_encoder,
+        spatiallm_encoder_state,
+    )
+
+# The configs are plain dataclasses; the modules below need torch, so they load on first use and
+# reading a checkpoint's config (or 'train --help') does not import torch.
+_TORCH_EXPORTS = {
+    "EncoderOutput": "sonata",
+    "FineCells": "sonata",
+    "SonataEncoder": "sonata",
+    "build_point_encoder": "sonata",
+    "build_splat_encoder": "sonata",
+    "spatiallm_encoder_state": "sonata",
+    "point_features": "features",
+    "splat_features": "features",
+}
+
+
+def __getattr__(name: str):
+    module = _TORCH_EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(import_module(f"{__name__}.{module}"), name)
+
 
 __all__ = [
     "PRESETS",

@@ -16,7 +16,8 @@ from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
 from graphwrit3r.model.encoders.errors import EncoderInputError
-from graphwrit3r.model.encoders.serialization import ORDER_NAMES
+
+ORDER_NAMES = frozenset({"z", "z-trans", "hilbert", "hilbert-trans"})  # serialization orders the encoder knows
 
 MAX_SCENES = 4096  # the scene index shares an int64 with 3×17 coordinate bits in the neighbour keys
 POINT_IN_CHANNELS = 6  # xyz metres (relative to the grid origin) + rgb in [-1, 1]

@@ -16,7 +16,6 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-ORDER_NAMES = frozenset({"z", "z-trans", "hilbert", "hilbert-trans"})
 MAX_DEPTH = 16  # bits per axis; 3·16 + scene bits must fit in 63
 
 

@@ -6,6 +6,8 @@ import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from graphwrit3r.model.checkpoint.config import check_known_keys
+
 
 @dataclass
 class TrainConfig:
@@ -54,9 +56,6 @@ class TrainConfig:
 
     @classmethod
     def from_dict(cls, data: dict) -> TrainConfig:
-        # imported here: the checkpoint config pulls in the encoders (and torch), which 'train --help' must not load
-        from graphwrit3r.model.checkpoint.config import check_known_keys
-
         check_known_keys(cls, data, "training config")
         return cls(**data)
 

@@ -1,4 +1,6 @@
 import json
+import subprocess
+import sys
 
 import pytest
 import torch
@@ -72,3 +74,17 @@ def test_default_preset_runs_forward_and_backward(voxels):
     assert out.tokens.shape == (len(torch.unique(voxels // 16, dim=0)), 128)
     out.tokens.mean().backward()
     assert enc.embedding.stem.linear.weight.grad is not None
+
+
+def test_reading_encoder_and_checkpoint_configs_does_not_import_torch():
+    """A checkpoint's config is read by commands that never run the encoder (train --help, inspect)."""
+    code = (
+        "import sys\n"
+        "from graphwrit3r.model.encoders import EncoderConfig, encoder_config\n"
+        "import graphwrit3r.model.checkpoint.config\n"
+        "import graphwrit3r.model.training.config\n"
+        "assert 'torch' not in sys.modules, 'torch imported'\n"
+        "from graphwrit3r.model.encoders import build_point_encoder\n"
+        "assert 'torch' in sys.modules and callable(build_point_encoder)\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
