@@ -12,7 +12,7 @@ from .graph import (
     SceneObject,
     wrap_yaw,
 )
-from .options import GenerateOptions, GivenObject, Grounding, RelationPass, UpAxis
+from .options import BoxFit, GenerateOptions, GivenObject, Grounding, RelationPass, UpAxis
 
 __all__ = [
     "BinRanges",
@@ -23,6 +23,7 @@ __all__ = [
     "GenerateOptions",
     "GivenObject",
     "GraphWarning",
+    "BoxFit",
     "Grounding",
     "ModelInfo",
     "RelationPass",

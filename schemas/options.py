@@ -28,6 +28,13 @@ class Grounding(StrEnum):
     OFF = "off"
 
 
+class BoxFit(StrEnum):
+    """Whether decoded boxes are fitted to the scan (see ``GenerateOptions.box_fit``)."""
+
+    OFF = "off"
+    SCAN = "scan"
+
+
 DEFAULT_MIN_EVIDENCE = 0.4  # measured on perturbed test rooms and non-room scans, see docs/grounding.md
 DEFAULT_NON_ROOM_MIN_EVIDENCE = 0.7  # measured on generated non-room scans and v3 rooms, see docs/grounding.md
 
@@ -146,6 +153,16 @@ class GenerateOptions(BaseModel):
             " occupied interior) and every relationship a consistency score from the two boxes (null where"
             " geometry cannot judge the predicate); the graph warns when the scan shows no room."
             " off: no scores, nothing dropped (for speed comparisons)."
+        ),
+    )
+    box_fit: BoxFit = Field(
+        default=BoxFit.OFF,
+        description=(
+            "scan: each kept furniture-like object's box (not walls, floors, ceilings, doors, windows) gets"
+            " its faces moved onto the scan samples around it, in its own yaw frame, leaving out the floor,"
+            " the decoded walls and the other objects' boxes; boxes with too few samples, or whose fit would"
+            " change an extent beyond x0.6-x1.6, keep their decoded faces there. evidence_detail.box_fit"
+            " says which boxes were refitted (1). off: boxes as decoded. Needs grounding on. See docs/decoding.md."
         ),
     )
     min_evidence: float | None = Field(

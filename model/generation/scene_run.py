@@ -25,6 +25,7 @@ from graphwrit3r.schemas import (
     BinnedObject,
     BinnedRelationship,
     BinRanges,
+    BoxFit,
     GenerateOptions,
     Grounding,
     Relationship,
@@ -114,6 +115,7 @@ class SceneRun:
                 non_room_min_evidence=options.non_room_min_evidence,
                 min_consistency=options.min_consistency,
                 drop_objects=options.objects is None,
+                fit_boxes=options.box_fit is BoxFit.SCAN and options.objects is None,  # given boxes are the caller's
             )
         run = cls(request, prepared, bins, grounding, merger)
         if options.objects is not None:

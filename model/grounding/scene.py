@@ -28,6 +28,7 @@ import numpy as np
 from graphwrit3r.model.geometry.box import Box
 from graphwrit3r.schemas.graph import MAX_WARNING_LABELS, GraphWarning, Relationship, SceneObject
 
+from .box_fit import RoomShell, fit_box, is_fitted_label
 from .evidence import ObjectEvidence, ScanCells, object_evidence
 from .predicates import consistency
 from .room import RoomStructure, room_structure
@@ -38,6 +39,7 @@ if TYPE_CHECKING:
 WALL_LABELS = frozenset({"wall", "door", "window", "ceiling"})
 FLOOR_LABELS = frozenset({"floor"})
 MOSTLY_UNSUPPORTED = 0.5  # share of decoded objects dropped above which the graph carries a warning
+FLOOR_LAYER = 0.1  # height band about the room structure's floor whose samples give the floor's height
 
 
 def box_of(obj: SceneObject) -> Box:
@@ -54,8 +56,10 @@ class SceneGrounding:
         min_consistency: float | None = None,
         drop_objects: bool = True,
         non_room_min_evidence: float | None = None,
+        fit_boxes: bool = False,
     ) -> None:
         self.cells = cells
+        self.fit_boxes = fit_boxes
         self.min_evidence = min_evidence if drop_objects else None
         self.min_consistency = min_consistency
         self.non_room_min_evidence = non_room_min_evidence
@@ -64,6 +68,7 @@ class SceneGrounding:
         self._dropped: dict[int, tuple[str, str]] = {}  # id -> (label, why: "evidence" or "no_room")
         self.seconds = 0.0  # time spent grounding this scene (the benchmark reads it)
         self._structure: RoomStructure | None = None
+        self._floor_z: tuple[float | None] | None = None  # measured once, on first use
 
     @classmethod
     def from_prepared(cls, scene: PreparedScene, **settings) -> SceneGrounding:
@@ -108,8 +113,42 @@ class SceneGrounding:
             self._kept.pop(obj.id, None)
             return None
         grounded = obj.model_copy(update={"evidence": round(measured.evidence, 4), "evidence_detail": measured.detail()})
+        if self.fit_boxes and is_fitted_label(obj.label):
+            grounded = self._fitted(grounded)
         self._kept[obj.id] = grounded
         return grounded
+
+    def _fitted(self, obj: SceneObject) -> SceneObject:
+        """``obj`` with its box fitted to the scan (:mod:`box_fit`), against the shell and the objects kept so far.
+
+        Its evidence stays that of the decoded box (what decided keeping it); ``evidence_detail``'s
+        ``box_fit`` says whether the box was refitted (1) or kept as decoded (0).
+        """
+        started = time.perf_counter()
+        kept = [o for o in self._kept.values() if o.id != obj.id]
+        shell = RoomShell(self.floor_height(), tuple(box_of(o) for o in kept if not is_fitted_label(o.label)))
+        others = [box_of(o) for o in kept if is_fitted_label(o.label)]
+        box = fit_box(box_of(obj), self.cells, shell, others)
+        detail = dict(obj.evidence_detail or {}) | {"box_fit": float(box is not None)}
+        update: dict = {"evidence_detail": detail}
+        if box is not None:
+            update |= {"center": tuple(round(v, 4) for v in box.center), "size": tuple(round(max(v, 1e-3), 4) for v in box.size)}
+        self.seconds += time.perf_counter() - started
+        return obj.model_copy(update=update)
+
+    def floor_height(self) -> float | None:
+        """The height of the scan's floor surface (the middle of its samples), or a decoded floor's; None without either."""
+        if self._floor_z is None:
+            floor_z = self.structure.floor_z
+            if floor_z is not None:
+                z = self.cells.centers[:, 2]
+                band = np.abs(z - floor_z) <= FLOOR_LAYER / 2
+                floor_z = float(np.average(z[band], weights=self.cells.counts[band])) if band.any() else floor_z
+            self._floor_z = (floor_z,)
+        if self._floor_z[0] is not None:
+            return self._floor_z[0]
+        floors = [o for o in self._kept.values() if o.label.strip().lower() in FLOOR_LABELS]
+        return float(np.median([o.center[2] for o in floors])) if floors else None
 
     def keeps(self, obj: SceneObject) -> bool:
         return self.drop_reason(obj) is None

@@ -87,3 +87,21 @@ def test_relation_only_stream_and_graph_agree_on_consistency(tiny_writer):
         graph = SceneGraph.model_validate(events[-1].data["graph"])
         streamed = [e.data["relationship"] for e in events if e.type == "relationship"]
         assert streamed == [r.model_dump(mode="json") for r in graph.relationships]
+
+
+def test_box_fit_scan_refits_boxes_the_stream_and_the_graph_agree_on(tiny_writer):
+    refitted = 0
+    for seed in range(4):
+        cloud = random_room(seed, n=400)
+        _, off = _run(tiny_writer, cloud, seed=seed, min_evidence=None)
+        events, fitted = _run(tiny_writer, cloud, seed=seed, min_evidence=None, box_fit="scan")
+        assert [e.data["object"] for e in events if e.type == "object"] == [o.model_dump(mode="json") for o in fitted.objects]
+        assert [(o.id, o.label, o.yaw, o.evidence) for o in fitted.objects] == [(o.id, o.label, o.yaw, o.evidence) for o in off.objects]
+        for before, after in zip(off.objects, fitted.objects, strict=True):
+            flag = after.evidence_detail.get("box_fit")
+            assert flag in (0.0, 1.0) if before.label not in ("wall", "floor", "ceiling", "door", "window") else flag is None
+            if flag == 0.0 or flag is None:
+                assert (after.center, after.size) == (before.center, before.size)
+            refitted += flag == 1.0
+        assert all("box_fit" not in o.evidence_detail for o in off.objects)
+    assert refitted > 0
