@@ -14,7 +14,7 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from graphwrit3r.cli_output import EXIT_BAD_INPUT, EXIT_USAGE, report
-from graphwrit3r.schemas.options import DEFAULT_MIN_EVIDENCE, GenerateOptions, Grounding, RelationPass
+from graphwrit3r.schemas.options import DEFAULT_MIN_EVIDENCE, BoxFit, GenerateOptions, Grounding, RelationPass
 
 from .config import MultiPredicate, ScoreConfig
 from .grounding import calibration, detection_counts, format_grounding
@@ -79,6 +79,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=DEFAULT_MIN_EVIDENCE,
         help=f"the evidence filter's threshold (default {DEFAULT_MIN_EVIDENCE}, the decoding default)",
     )
+    parser.add_argument(
+        "--box-fit",
+        choices=[b.value for b in BoxFit],
+        default=None,
+        help="fit decoded furniture boxes to the scan (scan) or keep them as decoded (off); default: the decoding default",
+    )
     parser.add_argument("--device", default=None, help="torch device for the model (default: auto)")
     parser.add_argument(
         "--per-class", action="store_true", help="also print per-class recall, precision and centre distance"
@@ -115,6 +121,8 @@ def _base_options(args: argparse.Namespace) -> GenerateOptions | None:
         limits["relation_pass"] = RelationPass(args.relation_pass)
     if args.merge_iou is not None:
         limits["merge_iou"] = None if args.merge_iou.strip().lower() == "none" else args.merge_iou
+    if getattr(args, "box_fit", None) is not None:
+        limits["box_fit"] = BoxFit(args.box_fit)
     if getattr(args, "grounding", Grounding.ON.value) == Grounding.OFF.value:
         limits["grounding"] = Grounding.OFF
     elif args.predictions is None:

@@ -152,3 +152,4 @@ def test_no_align_decodes_scans_as_stored():
     assert options.relation_pass is RelationPass.SEPARATE, "the default: relationships in their own pass"
     joint = _base_options(parser.parse_args(["--data", "d", "--relation-pass", "joint"]))
     assert joint.relation_pass is RelationPass.JOINT and joint.align_walls is True
+    assert _base_options(parser.parse_args(["--data", "d", "--box-fit", "scan"])) == GenerateOptions(min_evidence=None, box_fit="scan")
