@@ -2,7 +2,7 @@
 
 Usage: ``python bench/bench_robustness.py [--model DIR] [--rooms 10] [--modality pcd|3dgs|both]
 [--preset v3|v2] [--points N] [--conditions clean,y_up,...] [--up-axis z|y|-y|auto] [--max-repeats N|none]
-[--max-new-tokens N]``.
+[--max-new-tokens N] [--box-fit off,scan]``.
 
 The first ``--rooms`` rooms of the test split are decoded clean and under every condition of
 ``graphwrit3r.model.evaluation.robustness.conditions`` (0.3 % strays, 50 points under the floor,
@@ -13,6 +13,8 @@ condition and modality: F1@0.25 and triplet R@50 with their change against the c
 same run, the median predicted/true furniture size over matched pairs, and for the scaling
 conditions the scale the furniture came back at (1.0: the model writes templates; the true
 scale: it measures). A condition this checkout cannot build is listed as skipped, with why.
+``--box-fit off,scan`` runs every condition once per box fit setting (``GenerateOptions.box_fit``)
+on the same rooms, one table each, so the fit is compared within one run.
 Writes ``bench/results/bench_robustness.json`` (or ``--out``) after every condition, so a long run
 that is stopped keeps what it measured.
 """
@@ -41,7 +43,7 @@ from graphwrit3r.model.evaluation.robustness.runner import (
 )
 from graphwrit3r.model.evaluation.runner import EvalModality
 from graphwrit3r.model.synth import SynthConfig
-from graphwrit3r.schemas import GenerateOptions
+from graphwrit3r.schemas import BoxFit, GenerateOptions
 
 RESULTS = Path(__file__).resolve().parent / "results" / "bench_robustness.json"
 
@@ -58,9 +60,15 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--up-axis", default=None, help="GenerateOptions.up_axis for every decode")
     parser.add_argument("--max-repeats", default=None, help="GenerateOptions.max_repeats ('none': never end early)")
     parser.add_argument("--max-new-tokens", type=int, default=None)
+    parser.add_argument("--box-fit", default=None,
+                        help="comma-separated GenerateOptions.box_fit settings, each run on the same rooms (off,scan)")
     parser.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's)")
     parser.add_argument("--out", type=Path, default=RESULTS)
     return parser.parse_args(argv)
+
+
+def _dumped(options: GenerateOptions | None) -> dict | None:
+    return None if options is None else options.model_dump(mode="json", exclude_defaults=True)
 
 
 def modalities(choice: str) -> list[EvalModality]:
@@ -90,7 +98,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.max_repeats is not None:
         fields["max_repeats"] = None if args.max_repeats.strip().lower() == "none" else int(args.max_repeats)
     try:
-        options = GenerateOptions(**fields) if fields else None
+        settings = [None] if args.box_fit is None else [BoxFit(v.strip()) for v in args.box_fit.split(",") if v.strip()]
+        option_sets = {
+            "" if fit is None else f" box_fit={fit}": GenerateOptions(**fields, **({} if fit is None else {"box_fit": fit}))
+            if fields or fit is not None else None
+            for fit in settings
+        }
         caps = {} if args.points is None else {
             "min_points": min(args.points, 20_000), "max_points": args.points,
             "min_splats": min(args.points, 20_000), "max_splats": args.points,
@@ -108,23 +121,27 @@ def main(argv: list[str] | None = None) -> int:
         "rooms": args.rooms,
         "split": "test",
         "preset": args.preset,
-        "options": None if options is None else options.model_dump(mode="json", exclude_defaults=True),
+        "options": {  # one entry per box fit setting when --box-fit is given
+            tag.strip(): _dumped(options) for tag, options in option_sets.items()
+        } if args.box_fit is not None else _dumped(option_sets[""]),
         "modalities": {},
         "machine": {"cpu_count": os.cpu_count(), "python": platform.python_version(), "torch_threads": torch.get_num_threads()},
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     for modality in modalities(args.modality):
-        results = {}
-        for condition in conditions:
-            results[condition.name] = run_condition(
-                condition, rooms, modality, writer.generate, generator_config, score_config, options
-            )
-            print(f"[{modality}] {condition.name}: {results[condition.name].seconds:.1f} s", file=sys.stderr, flush=True)
-            done = [c for c in conditions if c.name in results]
-            document["modalities"][str(modality)] = report_rows(results, done, score_config)
-            args.out.write_text(json.dumps(json_ready(document), indent=1), encoding="utf-8")
-        print(f"\n{writer.info.name} {writer.info.version}, {args.rooms} {args.preset} test rooms, {modality}")
-        print(format_rows(document["modalities"][str(modality)]))
+        for tag, options in option_sets.items():
+            key = f"{modality}{tag}"
+            results = {}
+            for condition in conditions:
+                results[condition.name] = run_condition(
+                    condition, rooms, modality, writer.generate, generator_config, score_config, options
+                )
+                print(f"[{key}] {condition.name}: {results[condition.name].seconds:.1f} s", file=sys.stderr, flush=True)
+                done = [c for c in conditions if c.name in results]
+                document["modalities"][key] = report_rows(results, done, score_config)
+                args.out.write_text(json.dumps(json_ready(document), indent=1), encoding="utf-8")
+            print(f"\n{writer.info.name} {writer.info.version}, {args.rooms} {args.preset} test rooms, {key}")
+            print(format_rows(document["modalities"][key]))
     return 0
 
 

@@ -104,3 +104,20 @@ def test_bench_cli_runs_end_to_end_on_a_tiny_model(tiny_checkpoint, tmp_path, ca
     assert all(r["rooms"] == 1 and 0.0 <= r[F1_KEY] <= 1.0 for r in rows)
     assert document["options"]["up_axis"] == "z" and document["preset"] == "v3"
     assert "y_down" in capsys.readouterr().out
+
+
+@pytest.mark.timeout(900)  # two settings of the previous test's run, one condition
+def test_bench_cli_runs_each_box_fit_setting_on_the_same_rooms(tiny_checkpoint, tmp_path):
+    spec = importlib.util.spec_from_file_location("bench_robustness", BENCH)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    out = tmp_path / "robustness.json"
+    argv = ["--model", str(tiny_checkpoint), "--rooms", "1", "--conditions", "clean", "--max-new-tokens", "48",
+            "--up-axis", "z", "--points", "5000", "--box-fit", "off,measure", "--out", str(out)]
+    assert bench.main(argv) == 2  # an unknown setting is refused before any work
+    argv[argv.index("off,measure")] = "off,scan"
+    assert bench.main(argv) == 0
+    document = json.loads(out.read_text())
+    assert sorted(document["modalities"]) == ["pcd box_fit=off", "pcd box_fit=scan"]
+    assert document["options"]["box_fit=scan"]["box_fit"] == "scan"
+    assert all(r["rooms"] == 1 for rows in document["modalities"].values() for r in rows)
