@@ -19,7 +19,8 @@ import subprocess
 import time
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
+from pathlib import Path
 
 import httpx
 import pytest
@@ -106,20 +107,45 @@ def _cluster(checkpoint, tmp_path_factory):
     ray.shutdown()
 
 
+def _children() -> set[int]:
+    """Process ids whose parent is this process (from /proc: no psutil in the environment)."""
+    pids = set()
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            ppid = int(stat.read_text().rsplit(")", 1)[1].split()[1])
+        except (OSError, IndexError, ValueError):
+            continue
+        if ppid == os.getpid():
+            pids.add(int(stat.parent.name))
+    return pids
+
+
+def _end(pids: set[int]) -> None:
+    for pid in pids:
+        with suppress(ProcessLookupError):
+            os.kill(pid, signal.SIGKILL)
+        with suppress(ChildProcessError):
+            os.waitpid(pid, 0)
+
+
 def _start_ray(attempts: int = 3) -> None:
     """A local cluster, tried again when it misses Ray's start-up deadlines.
 
     The raylet gives its dashboard agent a fixed 15 s to report its ports and the driver gives the raylet
     30 s to register; a loaded machine can miss both on a cold start (the agent imports most of Ray), and
-    the next try finds its modules cached. A machine that misses them every time cannot run Ray: skip.
+    the next try finds its modules cached. A failed try leaves its GCS and helpers running (``ray.shutdown``
+    knows no node), so they are ended by id. A machine that misses the deadlines every time cannot run
+    Ray: skip.
     """
     for _ in range(attempts):
+        before = _children()
         try:
             ray.init(num_cpus=2, object_store_memory=200 * 1024 * 1024, include_dashboard=False,
                      log_to_driver=False)
             return
         except Exception as exc:  # Ray raises a bare Exception for a node that timed out during start-up
             ray.shutdown()
+            _end(_children() - before)
             if "timed out during startup" not in str(exc):
                 raise
             missed = exc
