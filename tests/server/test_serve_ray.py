@@ -30,6 +30,7 @@ ray = pytest.importorskip("ray", reason="the ray extra is not installed (pip ins
 
 CLONE_NEWNET = 0x40000000  # <sched.h>; Python 3.11 has no os.unshare/os.setns
 RETRY_AFTER_S = 5
+PROXY_READY_ENV = "RAY_SERVE_PROXY_READY_CHECK_TIMEOUT_S"
 
 
 def _netns_unavailable() -> str | None:
@@ -63,13 +64,31 @@ def private_network_namespace() -> Iterator[None]:
         os.close(home)
 
 
+@contextmanager
+def environment_restored(*names: str) -> Iterator[None]:
+    """These variables as they were before, afterwards: what the cluster sets must not reach later tests
+    (the servers they start read GRAPHWRIT3R_* settings from the environment)."""
+    saved = {name: os.environ.get(name) for name in names}
+    try:
+        yield
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
+
+
 @pytest.fixture(scope="module")
 def cluster(checkpoint, tmp_path_factory):
     """Ray (2 CPUs, a 200 MB object store), Serve on a free port, the app with two model replicas."""
     reason = _netns_unavailable()
     if reason:
         pytest.skip(reason)
-    with private_network_namespace():
+    from graphwrit3r.server.serve_overload import PROXY_CALLBACK_ENV, RETRY_AFTER_ENV
+
+    set_by_cluster = (PROXY_CALLBACK_ENV, RETRY_AFTER_ENV, PROXY_READY_ENV)
+    with private_network_namespace(), environment_restored(*set_by_cluster):
         yield from _cluster(checkpoint, tmp_path_factory)
 
 
@@ -80,7 +99,7 @@ def _cluster(checkpoint, tmp_path_factory):
     from graphwrit3r.server.serve_overload import install_in_environment
     from graphwrit3r.server.serve_ray import build_app
 
-    os.environ.setdefault("RAY_SERVE_PROXY_READY_CHECK_TIMEOUT_S", "120")  # slow starts on loaded machines
+    os.environ[PROXY_READY_ENV] = "120"  # slow starts on loaded machines
     data_dir = tmp_path_factory.mktemp("ray-data")
     port = free_port()
     install_in_environment(RETRY_AFTER_S)  # the proxy's own 503s answered with Retry-After, as `serve --ray` does
