@@ -258,8 +258,11 @@ class ThreadedServer:
 
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
+        # h11 and asyncio as `graphwrit3r serve` runs, not whatever "auto" finds (the ray extra brings
+        # httptools and uvloop)
+        options = {"http": "h11", "loop": "asyncio", **uvicorn_options}
         config = uvicorn.Config(app, host="127.0.0.1", port=self.port, log_config=None, access_log=False,
-                                lifespan="on", timeout_graceful_shutdown=2, **uvicorn_options)
+                                lifespan="on", timeout_graceful_shutdown=2, **options)
         self._server = uvicorn.Server(config)
         self._thread = threading.Thread(target=self._server.run, name=f"uvicorn-{self.port}", daemon=True)
         self._ready_path = ready_path

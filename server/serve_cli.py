@@ -96,8 +96,9 @@ def run(args: argparse.Namespace) -> int:
                 time.sleep(DRAIN_POLL_S)
             super().handle_exit(sig, frame)
 
+    # loop named: the ray extra brings uvloop, which uvicorn's "auto" would pick over the tested asyncio loop
     config = uvicorn.Config(app, host=settings.host, port=settings.port, log_config=None, access_log=False,
-                            timeout_graceful_shutdown=HTTP_DRAIN_S, http=JsonErrorH11Protocol,
+                            timeout_graceful_shutdown=HTTP_DRAIN_S, http=JsonErrorH11Protocol, loop="asyncio",
                             h11_max_incomplete_event_size=MAX_REQUEST_HEAD_BYTES)
     GracefulServer(config).run()
     return 0
