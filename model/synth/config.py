@@ -89,6 +89,9 @@ class SynthConfig:
     style_family: str = "train"  # "heldout": colours and constructions that "train" never draws (a style test)
     # scan imperfections (scan_artifacts.py): 0 keeps scans clean; 1 draws the training distribution
     scan_artifact_strength: float = 0.0
+    # share of those scans with doors opened onto a corridor (random_artifacts); models trained on 0.5
+    # still read the room's walls off a corridor's far surfaces (docs/robustness.md, "corridor")
+    corridor_scan_share: float = 0.5
     # what a ground-truth box measures (schemas/box_convention.py); "observed" is generator v4
     box_convention: str = "construction"
 
@@ -120,7 +123,8 @@ class SynthConfig:
         if not 0 < self.min_points <= self.max_points or not 0 < self.min_splats <= self.max_splats:
             raise SynthConfigError("need 0 < min <= max for point and splat counts")
         for name in ("l_shape_probability", "rotate_probability", "ceiling_probability",
-                     "density_variation", "floater_fraction", "blur_fraction", "scan_artifact_strength"):
+                     "density_variation", "floater_fraction", "blur_fraction", "scan_artifact_strength",
+                     "corridor_scan_share"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise SynthConfigError(f"{name} must be in [0, 1]")
         if self.relation_set not in RELATION_SETS:

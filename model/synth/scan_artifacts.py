@@ -55,10 +55,12 @@ class ScanArtifacts:
         return self == ScanArtifacts()
 
 
-def random_artifacts(rng: np.random.Generator, strength: float = 1.0) -> ScanArtifacts:
+def random_artifacts(rng: np.random.Generator, strength: float = 1.0, corridor_share: float = 0.5) -> ScanArtifacts:
     """The training distribution: each imperfection present in some scans, at a random level.
 
-    ``strength`` scales probabilities and amounts (0: clean scans)."""
+    ``strength`` scales probabilities and amounts (0: clean scans). ``corridor_share``: the share of
+    scans (before ``strength``) whose doors open onto a corridor; the default draws the stream that
+    generator v4 trained on."""
     s = float(np.clip(strength, 0.0, 1.0))
 
     def maybe(p: float) -> bool:
@@ -71,7 +73,7 @@ def random_artifacts(rng: np.random.Generator, strength: float = 1.0) -> ScanArt
         outlier_clusters=int(rng.integers(1, 5)) if maybe(0.4) else 0,
         under_floor_points=int(rng.integers(10, 200)) if maybe(0.4) else 0,
         ghost_fraction=float(rng.uniform(0.02, 0.1)) if maybe(0.15) else 0.0,
-        corridor_probability=float(rng.uniform(0.5, 1.0)) if maybe(0.5) else 0.0,
+        corridor_probability=float(rng.uniform(0.5, 1.0)) if maybe(corridor_share) else 0.0,
         unscanned_walls=int(rng.integers(1, 3)) if maybe(0.3) else 0,
         ceiling_keep=float(rng.uniform(0.0, 0.8)) if maybe(0.5) else 1.0,
         top_occlusion_height=float(rng.uniform(1.5, 1.9)) if maybe(0.5) else 0.0,

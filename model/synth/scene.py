@@ -116,8 +116,8 @@ def _generate(seed: int, name: str, cfg: SynthConfig) -> SyntheticScene:
     observed = cfg.box_convention == "observed"
     if cfg.scan_artifact_strength > 0:
         artifact_rng = np.random.default_rng([seed, ARTIFACT_STREAM])
-        scene = apply_artifacts(scene, random_artifacts(artifact_rng, cfg.scan_artifact_strength), artifact_rng,
-                                observed_boxes=observed)
+        artifacts = random_artifacts(artifact_rng, cfg.scan_artifact_strength, cfg.corridor_scan_share)
+        scene = apply_artifacts(scene, artifacts, artifact_rng, observed_boxes=observed)
     elif observed:
         scene = replace(scene, graph=scene_observed_graph(scene))
     return scene

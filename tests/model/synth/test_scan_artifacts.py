@@ -1,13 +1,16 @@
+import hashlib
+
 import numpy as np
 import pytest
 
-from graphwrit3r.model.synth import SynthConfig, generate_scene, scene_seed
+from graphwrit3r.model.synth import SynthConfig, SynthConfigError, generate_scene, scene_seed
 from graphwrit3r.model.synth.scan_artifacts import (
     ScanArtifacts,
     apply_artifacts,
     artifacts_from_dict,
     random_artifacts,
 )
+from graphwrit3r.model.synth.scene import ARTIFACT_STREAM
 
 
 @pytest.fixture(scope="module")
@@ -76,3 +79,33 @@ def test_random_artifacts_at_zero_strength_are_clean_and_dict_round_trip():
     assert artifacts_from_dict({"offset": [0, 0, -1.3], "stray_fraction": 0.003}).offset == (0.0, 0.0, -1.3)
     with pytest.raises(ValueError):
         artifacts_from_dict({"strays": 1})
+
+
+def _artifact_draws(share: float, count: int = 200) -> list[ScanArtifacts]:
+    return [random_artifacts(np.random.default_rng([scene_seed("train", i), ARTIFACT_STREAM]), 1.0, share)
+            for i in range(count)]
+
+
+def test_corridor_share_sets_how_many_training_scans_open_their_doors():
+    assert all(a.corridor_probability >= 0.5 for a in _artifact_draws(1.0))
+    assert not any(a.corridor_probability for a in _artifact_draws(0.0))
+    assert 0.4 < np.mean([a.corridor_probability > 0 for a in _artifact_draws(0.5)]) < 0.6
+    with pytest.raises(SynthConfigError):
+        SynthConfig(corridor_scan_share=1.5)
+
+
+# sha256 (first 16 hex digits) of a v4 training scene with scan artifacts, made before corridor_scan_share
+# existed: train 0 opens its doors, train 8 does not. As with test_v3's hashes, a CPU whose float kernels
+# round differently may need these re-measured with the older code rather than edited to pass.
+V4_ARTIFACT_HASHES = {0: "8bd9d9e19fc91aaf", 8: "9523eb96d8b3509d"}
+
+
+@pytest.mark.parametrize("index", sorted(V4_ARTIFACT_HASHES))
+def test_default_corridor_share_reproduces_the_v4_training_stream(index):
+    cfg = SynthConfig.preset("v4", scan_artifact_strength=1.0, min_points=2000, max_points=4000, min_splats=2000,
+                             max_splats=4000)
+    s = generate_scene(scene_seed("train", index), cfg)
+    digest = hashlib.sha256(s.graph.model_dump_json(exclude={"created_at"}).encode())
+    for a in (s.point_cloud.xyz, s.point_object_ids, s.gaussians.xyz, s.splat_object_ids):
+        digest.update(np.ascontiguousarray(a).tobytes())
+    assert digest.hexdigest()[:16] == V4_ARTIFACT_HASHES[index]
