@@ -92,6 +92,9 @@ class SynthConfig:
     # share of those scans with doors opened onto a corridor (random_artifacts); models trained on 0.5
     # still read the room's walls off a corridor's far surfaces (docs/robustness.md, "corridor")
     corridor_scan_share: float = 0.5
+    # True: an opened door stands open one way in both modalities (apply_artifacts' shared_openings);
+    # False keeps generator v4, whose point cloud and splats each opened it their own way
+    shared_door_openings: bool = False
     # what a ground-truth box measures (schemas/box_convention.py); "observed" is generator v4
     box_convention: str = "construction"
 

@@ -307,18 +307,47 @@ def _random_normals(n: int, rng: np.random.Generator) -> np.ndarray:
     return v / np.linalg.norm(v, axis=1, keepdims=True)
 
 
-def _corridor(rows: _Rows, door: SceneObject, shell: _Shell, rng: np.random.Generator) -> _Rows:
+@dataclass(frozen=True)
+class _Opening:
+    """How one door stands open and what lies behind it: drawn once, so both scans show one world."""
+
+    hinge_side: float  # +1 or -1: which jamb the leaf turns on
+    angle: float  # of the leaf from the closed position (radians)
+    reach: float  # depth of the space behind (m)
+    half: float  # half its width (m)
+    tall: float  # its height (m)
+    floor_dz: float  # its floor against the room's (m)
+    keep: float  # share of its surfaces the scan saw
+
+
+def _draw_opening(door: SceneObject, rng: np.random.Generator) -> _Opening:
+    return _Opening(
+        hinge_side=1.0 if rng.random() < 0.5 else -1.0,
+        angle=float(rng.uniform(*OPEN_LEAF_ANGLE)),
+        reach=float(rng.uniform(*CORRIDOR_DEPTH_M)),
+        half=door.size[0] / 2 + float(rng.uniform(*CORRIDOR_EXTRA_WIDTH_M)) / 2,
+        tall=float(rng.uniform(*CORRIDOR_HEIGHT_M)),
+        floor_dz=float(rng.normal(0.0, 0.01)),
+        keep=float(rng.uniform(0.3, 1.0)),
+    )
+
+
+def _corridor(rows: _Rows, door: SceneObject, shell: _Shell, rng: np.random.Generator,
+              opening: _Opening | None = None) -> _Rows:
     """Open ``door`` and scan part of the space behind it: its leaf swung into the room, and the
-    floor, side walls and far wall of a corridor or room beyond."""
+    floor, side walls and far wall of a corridor or room beyond.
+
+    ``opening``: how the door stands open; None draws it here, between the samples, as generator
+    v4 did (so each modality of a scene opened the door its own way)."""
     centre, along, front = _box_frame(door)
     width, depth, height = door.size
     bottom = centre[2] - height / 2
     in_leaf = rows.ids == door.id
     rows = rows.take(~in_leaf)
     # the open leaf: hinged at one jamb, turned into the room
-    hinge_side = 1.0 if rng.random() < 0.5 else -1.0
+    hinge_side = opening.hinge_side if opening else (1.0 if rng.random() < 0.5 else -1.0)
     hinge = centre + hinge_side * along * width / 2 + front * depth / 2
-    angle = float(rng.uniform(*OPEN_LEAF_ANGLE))
+    angle = opening.angle if opening else float(rng.uniform(*OPEN_LEAF_ANGLE))
     leaf_dir = -hinge_side * (math.cos(angle) * along) + math.sin(angle) * front
     hinge[2] = bottom
     leaf = _rectangle(hinge, leaf_dir * width, np.array([0.0, 0.0, height]), rng, keep=0.8)
@@ -326,13 +355,17 @@ def _corridor(rows: _Rows, door: SceneObject, shell: _Shell, rng: np.random.Gene
     leaf_rgb = np.clip(rng.uniform(0.3, 0.8, 3) + rng.normal(0, 0.03, (len(leaf), 3)), 0, 1)
     rows = rows.append(leaf, np.tile(leaf_normal, (len(leaf), 1)), leaf_rgb, np.full(len(leaf), door.id), rng)
     # the space behind: starts at the wall's outer face, wider than the door, seen partly
-    reach = float(rng.uniform(*CORRIDOR_DEPTH_M))
-    half = width / 2 + float(rng.uniform(*CORRIDOR_EXTRA_WIDTH_M)) / 2
-    tall = float(rng.uniform(*CORRIDOR_HEIGHT_M))
+    if opening is None:
+        reach = float(rng.uniform(*CORRIDOR_DEPTH_M))
+        half = width / 2 + float(rng.uniform(*CORRIDOR_EXTRA_WIDTH_M)) / 2
+        tall = float(rng.uniform(*CORRIDOR_HEIGHT_M))
+        floor_dz = float(rng.normal(0.0, 0.01))
+    else:
+        reach, half, tall, floor_dz = opening.reach, opening.half, opening.tall, opening.floor_dz
     start = centre - front * depth / 2
-    start[2] = shell.floor_z + float(rng.normal(0.0, 0.01))
+    start[2] = shell.floor_z + floor_dz
     corner = start - along * half
-    keep = float(rng.uniform(0.3, 1.0))
+    keep = opening.keep if opening else float(rng.uniform(0.3, 1.0))
     up = np.array([0.0, 0.0, tall])
     surfaces = [
         (_rectangle(corner, along * 2 * half, -front * reach, rng, keep), np.array([0.0, 0.0, 1.0])),  # floor
@@ -398,11 +431,14 @@ def _shifted_graph(graph: SceneGraph, offset: np.ndarray) -> SceneGraph:
 
 
 def apply_artifacts(scene: SyntheticScene, artifacts: ScanArtifacts, rng: np.random.Generator,
-                    observed_boxes: bool = False) -> SyntheticScene:
+                    observed_boxes: bool = False, shared_openings: bool = False) -> SyntheticScene:
     """``scene`` with the imperfections of ``artifacts`` in both modalities (deterministic per ``rng``).
 
     ``observed_boxes``: measure the graph's boxes on the imperfect scan, before the tilt (the
-    ``observed`` box convention, ``observed_boxes.py``)."""
+    ``observed`` box convention, ``observed_boxes.py``). ``shared_openings``: each opened door stands
+    open one way, with one space behind it, in both modalities; off (generator v4), the point cloud
+    and the splats each draw their own, and an observed door box spans both leaves, one of which a
+    single-modality scan never shows."""
     if artifacts.is_clean:
         return replace(scene, graph=scene_observed_graph(scene)) if observed_boxes else scene
     shell = _shell(scene)
@@ -411,6 +447,7 @@ def apply_artifacts(scene: SyntheticScene, artifacts: ScanArtifacts, rng: np.ran
                                 replace=False)) if walls else []
     structure = walls + _object_ids(scene, "floor") + _object_ids(scene, "ceiling")
     doors = [o for o in scene.graph.objects if o.label == "door" and rng.random() < artifacts.corridor_probability]
+    openings: list[_Opening | None] = [_draw_opening(d, rng) if shared_openings else None for d in doors]
     band_axis, band_start = int(rng.integers(2)), float(rng.uniform(0.0, 1.0 - artifacts.ceiling_keep))
     tilt_axis = np.array([*rng.normal(size=2), 0.0])
     tilt_axis /= max(np.linalg.norm(tilt_axis), 1e-9)
@@ -427,8 +464,8 @@ def apply_artifacts(scene: SyntheticScene, artifacts: ScanArtifacts, rng: np.ran
         rows = _partial_ceiling(rows, _object_ids(scene, "ceiling"), artifacts.ceiling_keep, band_axis, band_start,
                                 shell)
         rows = _occlude_tops(rows, artifacts.top_occlusion_height, shell, structure)
-        for door in doors:
-            rows = _corridor(rows, door, shell, rng)
+        for door, opening in zip(doors, openings, strict=True):
+            rows = _corridor(rows, door, shell, rng, opening)
         rows = _ghost(rows, artifacts.ghost_fraction, rng)
         rows = _strays(rows, artifacts.stray_fraction, shell, rng)
         rows = _outlier_clusters(rows, artifacts.outlier_clusters, shell, rng)

@@ -117,7 +117,8 @@ def _generate(seed: int, name: str, cfg: SynthConfig) -> SyntheticScene:
     if cfg.scan_artifact_strength > 0:
         artifact_rng = np.random.default_rng([seed, ARTIFACT_STREAM])
         artifacts = random_artifacts(artifact_rng, cfg.scan_artifact_strength, cfg.corridor_scan_share)
-        scene = apply_artifacts(scene, artifacts, artifact_rng, observed_boxes=observed)
+        scene = apply_artifacts(scene, artifacts, artifact_rng, observed_boxes=observed,
+                                shared_openings=cfg.shared_door_openings)
     elif observed:
         scene = replace(scene, graph=scene_observed_graph(scene))
     return scene

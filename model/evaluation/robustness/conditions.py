@@ -119,7 +119,10 @@ def scan_artifact(**strength) -> Perturb:
             raise ConditionUnavailable("graphwrit3r.model.synth.scan_artifacts is not in this checkout") from exc
         # observed boxes (generator v4) are measured again on the imperfect scan, as the generator does
         observed = {"observed_boxes": True} if getattr(config, "box_convention", "") == "observed" else {}
-        return apply_artifacts(scene, ScanArtifacts(**strength), np.random.default_rng(seed), **observed)
+        # an opened door stands open one way in both modalities: else its observed box spans two
+        # leaves, one of which a single-modality scan never shows
+        return apply_artifacts(scene, ScanArtifacts(**strength), np.random.default_rng(seed), shared_openings=True,
+                               **observed)
 
     return perturb
 

@@ -109,3 +109,29 @@ def test_default_corridor_share_reproduces_the_v4_training_stream(index):
     for a in (s.point_cloud.xyz, s.point_object_ids, s.gaussians.xyz, s.splat_object_ids):
         digest.update(np.ascontiguousarray(a).tobytes())
     assert digest.hexdigest()[:16] == V4_ARTIFACT_HASHES[index]
+
+
+def _leaves_agree(scene, door_id: int) -> bool:
+    """Whether the point cloud and the splats show the door's leaf in one place (splat floaters blur
+    what lies behind it, so only the leaf is compared)."""
+    boxes = []
+    for xyz, ids in ((scene.point_cloud.xyz, scene.point_object_ids), (scene.gaussians.xyz, scene.splat_object_ids)):
+        seen = xyz[ids == door_id]
+        boxes.append(np.concatenate([seen.min(axis=0), seen.max(axis=0)]))
+    return bool(np.abs(boxes[0] - boxes[1]).max() < 0.1)
+
+
+@pytest.mark.parametrize("shared", [True, False])
+def test_shared_openings_show_both_modalities_one_open_door(room, shared):
+    out = apply_artifacts(room, ScanArtifacts(corridor_probability=1.0), np.random.default_rng(1),
+                          shared_openings=shared)
+    door = next(o for o in room.graph.objects if o.label == "door")
+    assert _leaves_agree(out, door.id) == shared  # unshared (generator v4): each opened it its own way
+
+
+def test_generator_setting_shares_the_openings():
+    cfg = SynthConfig.preset("v4", scan_artifact_strength=1.0, min_points=2000, max_points=4000, min_splats=2000,
+                             max_splats=4000, shared_door_openings=True)
+    s = generate_scene(scene_seed("train", 0), cfg)  # its scan opens doors (see the hashes below)
+    doors = [o.id for o in s.graph.objects if o.label == "door"]
+    assert doors and all(_leaves_agree(s, d) for d in doors)

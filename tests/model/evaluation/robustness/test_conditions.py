@@ -96,3 +96,18 @@ def test_scan_artifact_conditions_measure_observed_boxes_again():
     assert doors and any(a.size != b.size for a, b in doors)  # the opened leaf is part of the door's box
     strays = condition_named("strays").perturb(room, SEED, config)
     assert strays.graph.objects == room.graph.objects  # unlabelled strays change no box
+
+
+@pytest.mark.parametrize("index", [0, 4, 9])  # rooms of the benchmark with one, three and one doors
+def test_corridor_door_box_holds_one_leaf_both_modalities_show(index):
+    config = SynthConfig.preset("v4", min_points=4_000, max_points=6_000, min_splats=4_000, max_splats=6_000)
+    seed = scene_seed("test", index)
+    room = generate_scene(seed, config)
+    corridor = condition_named("corridor").perturb(room, seed, config)
+    for closed, opened in zip(room.graph.objects, corridor.graph.objects, strict=True):
+        if closed.label != "door":
+            continue
+        # a leaf turned 60-110 degrees into the room spans at most half its width along the wall (plus
+        # the jamb's noise); two leaves hinged at opposite jambs spanned up to 1.6 widths
+        assert opened.size[0] <= 0.5 * closed.size[0] + 0.1
+        assert opened.size[1] >= 0.8 * closed.size[0]  # and reaches about a width into the room
