@@ -144,7 +144,8 @@ def splat_rows(folder: Path | None) -> list[dict]:
                "extent_xyz": [round(float(v), 3) for v in np.ptp(np.asarray(scan.xyz), axis=0)]}
         if estimate is not None:
             row |= {"axes": estimate.axes.round(3).tolist(), "extents": estimate.extents.round(3).tolist(),
-                    "skews": estimate.skews.round(3).tolist(), "chosen": estimate.chosen}
+                    "skews": estimate.skews.round(3).tolist(),
+                    "furniture_skews": estimate.furniture_skews.round(3).tolist(), "chosen": estimate.chosen}
         rows.append(row)
     return rows
 

@@ -20,13 +20,19 @@ written with):
   (``Z_EVEN_SKEW``, at most a third of y's): furniture stands on the floor, so along gravity the
   mass lies low; in generated z-up rooms with scan artifacts it lies low along z by 0.046 or more
   (``bench/eval_up_axis.py``), so a z-up room needs an even z and a strongly skewed y to turn;
+* or, when both could be a room's height, when the furniture alone (the points inside the floor,
+  ceiling and wall planes of all three axes, which scan artifacts do not move) lies clearly more at
+  one end of y than of z (``FURNITURE_LEAD``), each axis scored down by how far its extent is from
+  a storey's height (``STOREY_HEIGHT_M``, ``HEIGHT_PENALTY``): a room as deep as it is tall, or one
+  with an unscanned wall, skews the mass of all points along a horizontal axis, its furniture much
+  less so;
 * otherwise the file's z is kept (up to a levelled tilt, never flipped), also for scans that show
   no room (too few flat surfaces, an object, outdoor ground), where the file's frame is kept.
 
-The y sign puts the mass low (floor and furniture sit at the bottom, ceilings are often
-unscanned), y down when the mass says nothing (camera frames). A y-up or y-down room that is at
-most ``KEEP_Z_MAX_M`` deep along the file's z without its mass clearly low along y and even along z
-is kept as it is (the ``z`` behaviour): pass ``up_axis`` explicitly for those. The result is a quarter
+The y sign puts the furniture low (else all the mass; floor and furniture sit at the bottom,
+ceilings are often unscanned), y down when the mass says nothing (camera frames). A y-up or y-down
+room that none of these rules tells from a z-up one is kept as it is (the ``z`` behaviour): pass
+``up_axis`` explicitly for those. The result is a quarter
 turn about the origin (exact, for y-up / y-down files) followed by the small turn that levels the
 floor about the scan's centre; tilts below ``MIN_TILT_DEG`` are left alone, so an untilted z-up
 room stays exactly as it was.
@@ -61,6 +67,11 @@ Y_SKEW = 0.10  # ...with its mass at least this far towards one end (extent unit
 Z_EVEN_SKEW = 0.03  # ...and z's mass at most this far from its middle (and at most a third of y's)
 Z_EVEN_RATIO = 3.0
 SIGN_SKEW = 0.02  # below this the skew says nothing about which end is the floor
+FURNITURE_MARGIN_M = 0.2  # furniture: the points this far inside every end plane (floor, ceiling, walls)
+MIN_FURNITURE_POINTS = 100
+FURNITURE_LEAD = 0.15  # y wins on furniture when its skew beats z's by this much (extent units)...
+HEIGHT_PENALTY = 0.3  # ...after each loses this much per metre of extent outside a storey's height
+STOREY_HEIGHT_M = (2.2, 3.2)
 MIN_TILT_DEG = 0.5
 MAX_TILT_DEG = 5.0  # a scan tilted more than this is not levelled (a wall a few degrees off a file axis is no tilt)
 MIN_SPLAT_OPACITY = 0.5
@@ -83,6 +94,7 @@ class UpEstimate:
     extents: np.ndarray  # [3] trimmed extent along each axis (m)
     skews: np.ndarray  # [3] mass skew along each axis (negative: the mass lies at the low end)
     chosen: int  # which row of ``axes`` is up
+    furniture_skews: np.ndarray  # [3] the same skew of the furniture alone (0 where there is too little)
 
 
 def scan_gravity(point_cloud: PointCloud | None, gaussians: GaussianSplat | None, up_axis: UpAxis, seed: int = 0) -> RigidTransform:
@@ -137,15 +149,18 @@ def estimate_up(xyz: np.ndarray) -> UpEstimate | None:
     skews = np.empty(3)
     for i, axis in enumerate(axes):
         extents[i], skews[i] = _extent_and_skew(xyz @ axis)
-    chosen = _vertical_axis(axes, extents, skews)
+    furniture = furniture_skews(xyz @ axes.T)
+    chosen = _vertical_axis(axes, extents, skews, furniture)
     if chosen is None:
         return None
     file_z = int(np.argmax(np.abs(axes[:, 2])))
     if chosen == file_z:
         sign = math.copysign(1.0, axes[chosen, 2])  # the file's +z, never flipped
+    elif abs(furniture[chosen]) >= SIGN_SKEW:
+        sign = _mass_low_sign(axes[chosen], furniture[chosen])
     else:
         sign = _mass_low_sign(axes[chosen], skews[chosen])
-    return UpEstimate(sign * axes[chosen], axes, extents, skews, chosen)
+    return UpEstimate(sign * axes[chosen], axes, extents, skews, chosen, furniture)
 
 
 def planar_normals(xyz: np.ndarray) -> np.ndarray | None:
@@ -213,7 +228,22 @@ def _extent_and_skew(h: np.ndarray) -> tuple[float, float]:
     return extent, skew
 
 
-def _vertical_axis(axes: np.ndarray, extents: np.ndarray, skews: np.ndarray) -> int | None:
+def furniture_skews(h: np.ndarray) -> np.ndarray:
+    """The mass skew along each axis of the points inside all six end planes [N, 3] -> [3].
+
+    Why: floor, ceiling and walls are what scan artifacts remove (an unscanned wall, a partial
+    ceiling) and they skew the mass of all points sideways; what is left inside them is mostly
+    furniture, and furniture stands on the floor. Zeros where too few points are left."""
+    lo, hi = np.percentile(h, [TRIM_PERCENT, 100 - TRIM_PERCENT], axis=0)
+    extent = hi - lo
+    inside = ((h > lo + FURNITURE_MARGIN_M) & (h < hi - FURNITURE_MARGIN_M)).all(axis=1)
+    if inside.sum() < MIN_FURNITURE_POINTS or (extent <= 2 * FURNITURE_MARGIN_M).any():
+        return np.zeros(3)
+    return ((h[inside] - lo) / extent).mean(axis=0) - 0.5
+
+
+def _vertical_axis(axes: np.ndarray, extents: np.ndarray, skews: np.ndarray,
+                   furniture: np.ndarray | None = None) -> int | None:
     """Which axis is vertical: the file's y (within ``MAX_TILT_DEG``) when the rules of the module
     docstring say so, else the file's z when it could be a storey's height, else None (undecided)."""
     file_z = int(np.argmax(np.abs(axes[:, 2])))
@@ -224,7 +254,23 @@ def _vertical_axis(axes: np.ndarray, extents: np.ndarray, skews: np.ndarray) -> 
         return file_y if file_y is not None and extents[file_y] <= MAX_ROOM_HEIGHT_M else None
     if file_y is not None and _y_clearly_up(extents[file_y], abs(skews[file_y]), abs(skews[file_z])):
         return file_y
+    if file_y is not None and furniture is not None and _furniture_says_y(extents, furniture, file_y, file_z):
+        return file_y
     return file_z
+
+
+def _furniture_says_y(extents: np.ndarray, furniture: np.ndarray, file_y: int, file_z: int) -> bool:
+    """Both axes could be a room's height: y wins when its furniture lies clearly more at one end
+    than z's does, each axis scored down by how far its extent is from a storey's height."""
+    if not MIN_ROOM_HEIGHT_M <= extents[file_y] <= MAX_ROOM_HEIGHT_M:
+        return False
+
+    def score(i: int) -> float:
+        low, high = STOREY_HEIGHT_M
+        outside = max(0.0, extents[i] - high) + max(0.0, low - extents[i])
+        return abs(float(furniture[i])) - HEIGHT_PENALTY * outside
+
+    return score(file_y) > score(file_z) + FURNITURE_LEAD
 
 
 def _y_clearly_up(y_extent: float, y_skew: float, z_skew: float) -> bool:

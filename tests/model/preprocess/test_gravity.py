@@ -8,7 +8,13 @@ from scipy.spatial.transform import Rotation
 
 from graphwrit3r.model.evaluation.robustness.conditions import Y_DOWN_FILE, Y_UP_FILE
 from graphwrit3r.model.io.types import PointCloud
-from graphwrit3r.model.preprocess.gravity import _vertical_axis, estimate_up, scan_gravity, turn_to_z
+from graphwrit3r.model.preprocess.gravity import (
+    _vertical_axis,
+    estimate_up,
+    furniture_skews,
+    scan_gravity,
+    turn_to_z,
+)
 from graphwrit3r.model.preprocess.rigid import RigidTransform
 from graphwrit3r.model.synth import SynthConfig, generate_scene, scene_seed
 from graphwrit3r.schemas import UpAxis
@@ -108,3 +114,51 @@ def test_auto_keeps_z_up_rooms_with_scan_artifacts_on_z(room_type):
         gravity = scan_gravity(cloud, None, UpAxis.AUTO)
         up = gravity.rotation @ np.array([0.0, 0.0, 1.0])
         assert math.degrees(math.acos(min(1.0, float(up[2])))) <= 5.0
+
+
+def test_furniture_skew_leaves_out_floor_ceiling_and_walls():
+    """A box of walls with furniture near its floor: only the furniture counts, and it lies low along z."""
+    rng = np.random.default_rng(0)
+    walls = rng.uniform([0, 0, 0], [4, 3, 2.7], size=(4000, 3))
+    walls[np.arange(4000), rng.integers(0, 3, 4000)] = 0.0  # every point on one of the three low planes
+    furniture = rng.uniform([0.5, 0.5, 0.25], [3.5, 2.5, 0.9], size=(1000, 3))
+    top = np.array([[4.0, 3.0, 2.7]])  # the far corner, so the extents are the box's
+    skews = furniture_skews(np.concatenate([walls, furniture, top.repeat(50, axis=0)]))
+    assert skews[2] < -0.2  # mass low along z
+    assert abs(skews[0]) < 0.05 and abs(skews[1]) < 0.05  # centred across the floor
+    assert np.array_equal(furniture_skews(walls), np.zeros(3))  # nothing inside the planes: no evidence
+
+
+def test_furniture_lying_clearly_low_along_y_turns_a_room_whose_z_could_be_a_storey():
+    extents, skews = np.array([5.0, 2.8, 3.0]), np.array([0.3, 0.05, 0.05])  # all-point skews decide nothing
+    assert _vertical_axis(FILE_AXES, extents, skews, np.array([0.0, -0.28, 0.05])) == 1
+    assert _vertical_axis(FILE_AXES, extents, skews, np.array([0.0, -0.28, 0.2])) == 2  # z's furniture is low too
+    assert _vertical_axis(FILE_AXES, np.array([5.0, 3.8, 3.0]), skews, np.array([0.0, -0.4, 0.0])) == 2  # y taller than a room
+
+
+# generated rooms that the all-point mass skews could not tell from z-up ones (a room as deep along
+# its y as it is tall, furniture along one wall); the furniture alone can
+HARD_ROOMS = [("v3", 303), ("v3", 310), ("v4", 2)]
+
+
+@pytest.fixture(scope="module")
+def hard_rooms():
+    clouds = []
+    for preset, index in HARD_ROOMS:
+        artifacts = {"scan_artifact_strength": 1.0} if preset == "v3" else {}
+        config = SynthConfig.preset(preset, make_gaussians=False, **artifacts)
+        clouds.append(generate_scene(scene_seed("test", index), config).point_cloud)
+    return clouds
+
+
+@pytest.mark.parametrize("file_axes", [Y_UP_FILE, Y_DOWN_FILE], ids=["y_up", "y_down"])
+def test_auto_turns_back_y_files_of_rooms_as_deep_as_they_are_tall(hard_rooms, file_axes):
+    for cloud in hard_rooms:
+        error, _ = _up_error_deg(RigidTransform(file_axes), cloud)
+        assert error < 1.0
+
+
+def test_auto_keeps_the_same_rooms_z_up(hard_rooms):
+    for cloud in hard_rooms:
+        error, _ = _up_error_deg(RigidTransform(), cloud)
+        assert error < 1.0
