@@ -22,7 +22,7 @@ MAX_SEARCH_STEPS = 24
 def _row_arrays(scan: PointCloud | GaussianSplat) -> dict[str, np.ndarray]:
     if isinstance(scan, GaussianSplat):
         return {"xyz": scan.xyz, "rgb": scan.rgb, "opacity": scan.opacity, "scale": scan.scale, "quat": scan.quat}
-    arrays = {"xyz": scan.xyz, "rgb": scan.rgb}
+    arrays = {"xyz": scan.xyz, "rgb": scan.rgb_as_stored}  # 8-bit colours move as they are, unconverted
     if scan.normals is not None:
         arrays["normals"] = scan.normals
     return arrays
@@ -34,7 +34,7 @@ def _all_finite(values: np.ndarray) -> bool:
     A sum of finite values that overflows answers False too; the caller's exact row mask then
     finds nothing to drop, so the shortcut never drops a row by itself.
     """
-    if values.size == 0:
+    if values.size == 0 or values.dtype.kind in "biu":  # integers (8-bit colours) are always finite
         return True
     with np.errstate(over="ignore", invalid="ignore"):
         return bool(np.isfinite(np.add.reduce(values, axis=None)))

@@ -90,11 +90,39 @@ def _adjacent_block(rows: np.ndarray, names: tuple[str, ...] | list[str]) -> np.
     return rows.view(opaque)["block"].copy().view(dtype).reshape(rows.shape[0], len(names))
 
 
+def _byte_triple(rows: np.ndarray, names: tuple[str, str, str]) -> np.ndarray | None:
+    """[N, 3] uint8 copy of three adjacent uint8 fields, gathered as 4-byte items; None if they are not that.
+
+    Why four: numpy copies power-of-two-sized items with a specialised loop, about three times
+    faster than 3-byte items. The fourth byte (the next field, or the next row's first byte) is
+    read and never used; the last row, which may have no byte after it, is copied on its own.
+    """
+    fields = rows.dtype.fields or {}
+    if any(name not in fields for name in names) or not rows.flags.c_contiguous or rows.shape[0] == 0:
+        return None
+    start = fields[names[0]][1]
+    if any(fields[name][0] != np.uint8 or fields[name][1] != start + i for i, name in enumerate(names)):
+        return None
+    n, stride = rows.shape[0], rows.itemsize
+    raw = rows.reshape(-1).view(np.uint8)
+    out = np.empty((n, 4), np.uint8)
+    out.reshape(-1).view("V4")[: n - 1] = np.ndarray((n - 1,), "V4", buffer=raw, offset=start, strides=(stride,))
+    last = (n - 1) * stride + start
+    out[n - 1, :3] = raw[last : last + 3]
+    return out[:, :3]
+
+
 def _colors(rows: np.ndarray, names: tuple[str, str, str], notes: list[str]) -> np.ndarray:
+    """[N, 3] colours: uint8 handed over as stored (``PointCloud`` converts them on first read), others float32 [0, 1]."""
     kind = rows.dtype[names[0]]
+    triple = _byte_triple(rows, names)
+    if triple is not None:
+        return triple
     block = _adjacent_block(rows, names)
     if block is None:
         block = np.stack([rows[name] for name in names], axis=1)
+    if block.dtype == np.uint8:
+        return block
     if kind.kind != "f":
         top = 65535.0 if kind.itemsize >= 2 and kind.kind == "u" else 255.0
         out = np.multiply(block, np.float32(1.0 / top), dtype=np.float32)  # cast and scale in one pass

@@ -36,12 +36,42 @@ class ReadReport:
     notes: list[str] = field(default_factory=list)
 
 
+def unit_colours(rgb8: np.ndarray) -> np.ndarray:
+    """8-bit colours 0..255 as float32 in [0, 1] (cast and scale in one pass)."""
+    return np.multiply(rgb8, np.float32(1.0 / 255.0), dtype=np.float32)
+
+
+class _Colours:
+    """``PointCloud.rgb``: always read as float32 in [0, 1], but may be set to uint8 0..255.
+
+    Why: a reader can then hand a file's colour bytes over with one copy, and the float
+    conversion (four times the bytes) runs only when something reads ``rgb``; code that just
+    moves rows (cleaning, cropping) uses ``rgb_as_stored`` and never pays for it.
+    """
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self._slot = "_" + name
+
+    def __get__(self, obj: object, owner: type | None = None) -> np.ndarray:
+        if obj is None:  # no class-level value, so the dataclass field stays required
+            raise AttributeError(self._slot[1:])
+        stored = obj.__dict__[self._slot]
+        if stored.dtype == np.uint8:
+            stored = unit_colours(stored)
+            obj.__dict__[self._slot] = stored
+        return stored
+
+    def __set__(self, obj: object, value: np.ndarray) -> None:
+        obj.__dict__[self._slot] = value
+
+
 @dataclass
 class PointCloud:
-    """A coloured point cloud. ``rgb`` is float32 in [0, 1]; ``has_color`` is False when grey was filled in."""
+    """A coloured point cloud. ``rgb`` reads as float32 in [0, 1] (it may be given as uint8 0..255,
+    converted on first read); ``has_color`` is False when grey was filled in."""
 
     xyz: np.ndarray  # [N, 3] float32
-    rgb: np.ndarray  # [N, 3] float32 in [0, 1]
+    rgb: np.ndarray = _Colours()  # [N, 3] float32 in [0, 1]; set as uint8 0..255 it converts on first read
     normals: np.ndarray | None = None  # [N, 3] float32
     has_color: bool = True
     report: ReadReport | None = None
@@ -50,6 +80,11 @@ class PointCloud:
 
     def __len__(self) -> int:
         return int(self.xyz.shape[0])
+
+    @property
+    def rgb_as_stored(self) -> np.ndarray:
+        """The colours as held, without converting: uint8 0..255 straight from a file, else float32 in [0, 1]."""
+        return self.__dict__["_rgb"]
 
     def write_ply(self, path: str | os.PathLike) -> None:
         """Binary PLY (what the clients upload for in-memory arrays, without importing the readers)."""

@@ -153,3 +153,34 @@ def test_mapped_reading_returns_plain_arrays_that_outlive_the_file(tmp_path, mak
     pc = read_point_cloud(tmp_path / "be.ply")
     np.testing.assert_array_equal(pc.xyz[:, 0], np.arange(700))
     np.testing.assert_allclose(pc.rgb[:, 2], 0.2)
+
+
+@pytest.mark.parametrize("layout", [
+    ("x", "y", "z", "red", "green", "blue"),  # colours end the row: the last row has no byte after them
+    ("red", "green", "blue", "x", "y", "z"),
+    ("x", "y", "z", "red", "green", "blue", "alpha"),
+    ("x", "red", "green", "blue", "y", "z"),
+])
+@pytest.mark.parametrize("n", [1, 2, 257])
+@pytest.mark.parametrize("fmt", ["binary_little_endian", "binary_big_endian", "ascii"])
+def test_uchar_colours_handed_over_as_the_file_bytes(tmp_path, layout, n, fmt):
+    order = ">" if fmt == "binary_big_endian" else "<"
+    rows = np.zeros(n, [(name, "u1" if name in ("red", "green", "blue", "alpha") else order + "f4") for name in layout])
+    rng = np.random.default_rng(n)
+    for name in layout:
+        rows[name] = rng.integers(0, 256, n) if name in ("red", "green", "blue", "alpha") else rng.normal(size=n)
+    path = tmp_path / "c.ply"
+    props = [("uchar" if rows.dtype[name].kind == "u" else "float", name) for name in layout]
+    if fmt == "ascii":
+        header = ["ply", "format ascii 1.0", f"element vertex {n}", *(f"property {t} {p}" for t, p in props), "end_header"]
+        body = "\n".join(" ".join(str(row[name]) for name in layout) for row in rows)
+        path.write_text("\n".join(header) + "\n" + body + "\n")
+    else:
+        _write(path, props, rows, fmt=fmt)
+    pc = read_point_cloud(path)
+    stored = np.stack([rows["red"], rows["green"], rows["blue"]], axis=1)
+    np.testing.assert_array_equal(pc.xyz, np.stack([rows["x"], rows["y"], rows["z"]], axis=1).astype(np.float32))
+    assert pc.rgb_as_stored.dtype == np.uint8
+    np.testing.assert_array_equal(pc.rgb_as_stored, stored)
+    assert pc.rgb.dtype == np.float32 and pc.rgb.flags.c_contiguous
+    np.testing.assert_array_equal(pc.rgb, np.multiply(stored, np.float32(1 / 255), dtype=np.float32))
