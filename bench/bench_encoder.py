@@ -176,10 +176,16 @@ def conv_rows(args, device: torch.device) -> list[dict]:
         def sparse_reuse():
             return conv(feat, table)
 
+        def sparse_reuse_autograd():
+            """The path training takes: tap products concatenated (inference writes them into one tensor)."""
+            with torch.enable_grad():
+                return conv(feat, table)
+
         rows = []
         for name, fn in (("dense conv3d (bounding volume)", dense),
                          ("sparse conv + neighbour table", sparse_with_table),
-                         ("sparse conv, table reused", sparse_reuse)):
+                         ("sparse conv, table reused", sparse_reuse),
+                         ("sparse conv, table reused, autograd on", sparse_reuse_autograd)):
             seconds, cpu_s, mib = measure(fn, device, args.repeats)
             rows.append({"kind": "conv", "name": name, "voxels": len(grid), "dense_cells": int(np.prod(size)),
                          "channels": c, "seconds": seconds, "cpu_seconds": cpu_s, "peak_mib": mib,

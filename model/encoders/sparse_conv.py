@@ -174,7 +174,14 @@ class SubMConv3d(nn.Module):
             return out
         gathered = feat.index_select(0, in_all).split(sizes)
         active = [t for t, (o, _) in zip(NON_CENTRE_TAP_INDEX, table.pairs, strict=True) if o.numel()]
-        contrib = torch.cat([F.linear(x, taps[t]) for t, x in zip(active, gathered, strict=True)])
+        needs_grad = torch.is_grad_enabled() and (feat.requires_grad or taps[0].requires_grad)
+        if needs_grad or torch.is_autocast_enabled(feat.device.type):  # out= takes no part in either
+            contrib = torch.cat([F.linear(x, taps[t]) for t, x in zip(active, gathered, strict=True)])
+        else:
+            # inference: each tap's product goes straight into its rows of one tensor, no concatenation copy
+            contrib = feat.new_empty((len(in_all), taps[0].shape[0]), dtype=torch.result_type(feat, taps[0]))
+            for t, x, rows in zip(active, gathered, contrib.split(sizes), strict=True):
+                torch.mm(x, taps[t].t(), out=rows)
         return out.index_add_(0, out_all, contrib.to(out.dtype))
 
     def extra_repr(self) -> str:

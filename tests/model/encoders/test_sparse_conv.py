@@ -102,3 +102,30 @@ def test_fused_cpu_path_equals_per_tap_path(voxels):
     fused = conv._add_neighbours_fused(centre.clone(), feat, taps, table)
     per_tap = conv._add_neighbours_per_tap(centre.clone(), feat, taps, table)
     torch.testing.assert_close(fused, per_tap, atol=1e-12, rtol=0)
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_inference_path_writes_the_same_sums_as_the_autograd_path(voxels, dtype):
+    """Without autograd the tap products go straight into one tensor; the sums must be bit-identical."""
+    feat = torch.randn(len(voxels), 6, dtype=dtype)
+    conv = SubMConv3d(6, 5).to(dtype)
+    table = build_neighbour_table(voxels, torch.zeros(len(voxels), dtype=torch.long))
+    with_grad = conv(feat, table)
+    assert with_grad.requires_grad
+    with torch.no_grad():
+        without = conv(feat, table)
+    assert not without.requires_grad
+    assert torch.equal(without, with_grad.detach())
+    with_grad.sum().backward()  # the autograd path still trains
+    assert conv.weight.grad is not None and bool(conv.weight.grad.abs().sum() > 0)
+
+
+def test_inference_under_bf16_autocast_matches_the_concatenating_path(voxels):
+    feat = torch.randn(len(voxels), 6)
+    conv = SubMConv3d(6, 5)
+    table = build_neighbour_table(voxels, torch.zeros(len(voxels), dtype=torch.long))
+    with torch.autocast("cpu", dtype=torch.bfloat16):
+        with torch.no_grad():
+            without = conv(feat, table)
+        with_grad = conv(feat, table)
+    assert torch.equal(without, with_grad.detach())
