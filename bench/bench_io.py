@@ -2,9 +2,10 @@
 
 Usage: ``python bench/bench_io.py [--points 2000000] [--repeats 5]``. Prints a table per layout
 (xyz float + rgb uchar, and an INRIA 3DGS PLY), ratios against ``numpy.fromfile`` measured in the
-same turned rounds, and writes ``bench/results/bench_io.json``. The point-cloud table also times
-the reader's own memory map and block copies with the colours left as uint8: the floor a uint8
-colour carrier in ``PointCloud`` could reach.
+same turned rounds (best against best, and the median of the per-round ratios), and writes
+``bench/results/bench_io.json``. The point-cloud table also times the reader followed by the first
+read of ``rgb`` (``PointCloud`` holds 8-bit colours as the file's bytes and converts them then), and
+memory-map block copies of xyz and the 3-byte colours as a reference.
 plyfile is GPL and used here only as a comparison point (dev dependency).
 """
 
@@ -18,7 +19,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from timing import best_of_turned
+from timing import best_of_turned, turned_times
 
 from graphwrit3r.model.io import (
     GaussianSplat,
@@ -79,6 +80,8 @@ def _reader_rows(path: Path, points: int, rounds: int, with_uint8_floor: bool) -
     runs = {"numpy.fromfile (structured, no conversion)": raw_fromfile,
             "graphwrit3r read_scan": lambda: read_scan(path)}
     if with_uint8_floor:
+        # 8-bit colours become float32 on first read: what a consumer that reads them pays
+        runs["read_scan + first .rgb read (float colours)"] = lambda: read_scan(path).rgb
         def fromfile_to_arrays():
             rows = raw_fromfile()
             xyz = np.stack([rows["x"], rows["y"], rows["z"]], axis=1)
@@ -105,16 +108,19 @@ def _reader_rows(path: Path, points: int, rounds: int, with_uint8_floor: bool) -
             runs["plyfile into arrays"] = with_plyfile
         except ImportError:
             pass
-    best, _ = best_of_turned(runs, rounds)
-    baseline = best["numpy.fromfile (structured, no conversion)"]
-    return [{"name": name, "seconds": seconds, "ratio_vs_fromfile": seconds / baseline}
-            for name, seconds in best.items()], baseline
+    times, _ = turned_times(runs, rounds)
+    fromfile = np.array(times["numpy.fromfile (structured, no conversion)"])
+    baseline = float(fromfile.min())
+    # the median of per-round ratios: each ratio compares two runs made back to back under one load
+    return [{"name": name, "seconds": min(seconds), "ratio_vs_fromfile": min(seconds) / baseline,
+             "median_round_ratio": float(np.median(np.array(seconds) / fromfile))}
+            for name, seconds in times.items()], baseline
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--points", type=int, default=2_000_000)
-    parser.add_argument("--repeats", type=int, default=5, help="turned rounds (best of)")
+    parser.add_argument("--repeats", type=int, default=5, help="turned rounds (best of, and median of per-round ratios)")
     args = parser.parse_args(argv)
     rng = np.random.default_rng(0)
     cloud = _room_points(args.points, rng)
@@ -141,9 +147,10 @@ def main(argv: list[str] | None = None) -> None:
         table = tables[kind]
         print(f"binary PLY, {args.points:,} vertices ({title}), {table['file_bytes'] / 1e6:.1f} MB, "
               f"best of {args.repeats} turned rounds, load average {load:.1f}")
-        print(f"{'reader':<46}{'seconds':>10}{'ratio vs fromfile':>20}")
+        print(f"{'reader':<46}{'best s':>10}{'best/best':>12}{'median of round ratios':>24}")
         for row in table["readers"]:
-            print(f"{row['name']:<46}{row['seconds']:>10.4f}{row['ratio_vs_fromfile']:>20.2f}")
+            print(f"{row['name']:<46}{row['seconds']:>10.4f}{row['ratio_vs_fromfile']:>12.2f}"
+                  f"{row['median_round_ratio']:>24.2f}")
     pps = args.points / vox_seconds
     print(f"voxelize {args.points:,} points (2.5 cm grid, 6 features) -> {n_cells:,} cells")
     print(f"{'voxelizer':<46}{'seconds':>10}{'M points/s':>12}{'ratio vs unique':>18}")

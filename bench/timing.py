@@ -19,20 +19,27 @@ def best_of(fn: Callable[[], object], repeats: int) -> float:
     return min(times)
 
 
-def best_of_turned(runs: dict[str, Callable[[], T]], rounds: int) -> tuple[dict[str, float], dict[str, T]]:
-    """Fastest of ``rounds`` runs of each named function, the order turned each round, plus each one's last result.
+def turned_times(runs: dict[str, Callable[[], T]], rounds: int) -> tuple[dict[str, list[float]], dict[str, T]]:
+    """Every round's seconds of each named function, the order turned each round, plus each one's last result.
 
     Why turned: whichever variant runs first or last in a round meets a colder or warmer machine;
-    alternating the order gives every variant both positions.
+    alternating the order gives every variant both positions. Round ``r`` of every list ran
+    back to back, so ratios taken within a round share that round's load.
     """
-    best = dict.fromkeys(runs, float("inf"))
+    times: dict[str, list[float]] = {name: [] for name in runs}
     results: dict[str, T] = {}
     for r in range(rounds):
         for name in list(runs)[:: 1 if r % 2 == 0 else -1]:
             start = time.perf_counter()
             results[name] = runs[name]()
-            best[name] = min(best[name], time.perf_counter() - start)
-    return best, results
+            times[name].append(time.perf_counter() - start)
+    return times, results
+
+
+def best_of_turned(runs: dict[str, Callable[[], T]], rounds: int) -> tuple[dict[str, float], dict[str, T]]:
+    """Fastest of ``rounds`` turned runs of each named function (see ``turned_times``), plus each one's last result."""
+    times, results = turned_times(runs, rounds)
+    return {name: min(seconds) for name, seconds in times.items()}, results
 
 
 def sample_rooms(count: int):

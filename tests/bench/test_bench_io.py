@@ -16,5 +16,9 @@ def test_bench_io_times_both_layouts_against_fromfile_in_the_same_rounds(tmp_pat
         assert rows["numpy.fromfile (structured, no conversion)"]["ratio_vs_fromfile"] == 1.0
         ours = rows["graphwrit3r read_scan"]
         assert ours["seconds"] > 0 and ours["ratio_vs_fromfile"] > 0
-    assert "memory map + blocks, rgb kept uint8 (floor)" in {r["name"] for r in result["ply"]["point_cloud"]["readers"]}
+    cloud_rows = {r["name"]: r for r in result["ply"]["point_cloud"]["readers"]}
+    assert "memory map + blocks, rgb kept uint8 (floor)" in cloud_rows
+    assert cloud_rows["read_scan + first .rgb read (float colours)"]["median_round_ratio"] > 0
+    for table in result["ply"].values():
+        assert table["readers"][0]["median_round_ratio"] == 1.0
     assert result["voxelize"]["cells"] > 0
