@@ -32,10 +32,16 @@ def test_every_shipped_config_loads_and_round_trips(path: Path) -> None:
     assert TrainConfig.from_dict(config.to_dict()) == config  # from_file already refused unknown keys
 
 
+# Stages stopped before their schedule ended, with the steps they ran (the model card's "steps" column);
+# the next stage may start right after the rooms they actually drew.
+STEPS_RUN = {"runs/default-cpu-v4-stage20-observed": 475}
+
+
 def test_each_stage_starts_at_the_first_room_the_earlier_stages_did_not_see() -> None:
     chain = _stages()
     assert len(chain) >= 2
     for earlier, later in pairwise(chain):
-        seen_until = earlier.first_scene + earlier.steps * earlier.batch_size * earlier.grad_accum
+        steps = STEPS_RUN.get(earlier.out_dir, earlier.steps)
+        seen_until = earlier.first_scene + steps * earlier.batch_size * earlier.grad_accum
         assert later.first_scene == seen_until, f"{later.out_dir}: {later.first_scene}, not {seen_until}"
         assert later.seed != earlier.seed
