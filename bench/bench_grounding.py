@@ -6,7 +6,7 @@ evidence, every relationship's consistency, the room check) beside voxelize, enc
 and relate, so the ratio comes from the same run. ``--compare-off`` also decodes the room with
 grounding off (best of ``--rounds``, order turned) and prints on/off wall time.
 
-    python bench/bench_grounding.py [--model DIR] [--max-new-tokens 1500] [--compare-off]
+    python bench/bench_grounding.py [--model DIR] [--max-new-tokens 1500] [--compare-off] [--box-fit off|scan]
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from timing import best_of_turned
 from graphwrit3r.model.grounding.scene import SceneGrounding
 from graphwrit3r.model.synth import SynthConfig, generate_scene, scene_seed
 from graphwrit3r.schemas import GenerateOptions
+from graphwrit3r.schemas.options import BoxFit
 
 ROOM_CONFIG = SynthConfig(points_per_m2=2000.0, min_points=100_000, max_points=100_000, make_gaussians=False)
 
@@ -30,6 +31,7 @@ def main() -> None:
     parser.add_argument("--max-new-tokens", type=int, default=1500)
     parser.add_argument("--compare-off", action="store_true")
     parser.add_argument("--rounds", type=int, default=2)
+    parser.add_argument("--box-fit", choices=["off", "scan"], default=None, help="default: the decoding default")
     args = parser.parse_args()
     from graphwrit3r.model import GraphWriter
 
@@ -37,6 +39,8 @@ def main() -> None:
     cloud = scene.point_cloud
     writer = GraphWriter.from_pretrained(args.model)
     options = GenerateOptions(max_new_tokens=args.max_new_tokens)
+    if args.box_fit is not None:
+        options = options.model_copy(update={"box_fit": BoxFit(args.box_fit)})
     started = time.perf_counter()
     graph = writer.generate(point_cloud=cloud, options=options)
     wall = time.perf_counter() - started

@@ -157,7 +157,7 @@ class GenerateOptions(BaseModel):
         ),
     )
     box_fit: BoxFit = Field(
-        default=BoxFit.OFF,
+        default=BoxFit.SCAN,
         description=(
             "scan: each kept furniture-like object's box (not walls, floors, ceilings, doors, windows) gets"
             " its faces moved onto the scan samples around it, in its own yaw frame, leaving out the floor,"

@@ -54,7 +54,8 @@ def test_bundled_model_repeats_are_merged_alike_in_stream_and_graph():
     """merge_iou=0 merges every same-label overlap, which a trained model's output always has (walls meet at corners)."""
     writer = GraphWriter.from_pretrained(device="cpu")
     cloud = generate_scene(scene_seed("test", 1), SynthConfig(make_gaussians=False)).point_cloud
-    limits = {"max_objects": 40, "max_new_tokens": 1500, "min_evidence": None}  # merging alone: grounding keeps every object
+    # merging alone: grounding keeps every object, and no box is fitted (a fit reads the other objects kept)
+    limits = {"max_objects": 40, "max_new_tokens": 1500, "min_evidence": None, "box_fit": "off"}
     raw = writer.generate(point_cloud=cloud, options=GenerateOptions(merge_iou=None, **limits))
     events = list(writer.stream(point_cloud=cloud, options=GenerateOptions(merge_iou=0.0, **limits)))
     graph = SceneGraph.model_validate(events[-1].data["graph"])

@@ -25,7 +25,8 @@ def test_every_element_carries_its_scores_in_the_stream_and_the_graph(tiny_write
         assert streamed == [o.model_dump(mode="json") for o in graph.objects]
         for obj in graph.objects:
             assert 0.0 <= obj.evidence <= 1.0
-            assert set(obj.evidence_detail) == {"points", "surface", "height", "interior"}
+            measures = {"points", "surface", "height", "interior"}
+            assert measures <= set(obj.evidence_detail) <= measures | {"box_fit"}  # box_fit: furniture, fit on
         for rel in graph.relationships:
             assert rel.consistency is None or 0.0 <= rel.consistency <= 1.0
         assert graph.timings_ms["ground"] >= 0.0
@@ -93,7 +94,7 @@ def test_box_fit_scan_marks_every_furniture_box_and_the_stream_and_the_graph_agr
     marked = 0  # a random model's boxes rarely hold enough samples to be refitted (bench_box_fit checks that on real rooms)
     for seed in range(4):
         cloud = random_room(seed, n=400)
-        _, off = _run(tiny_writer, cloud, seed=seed, min_evidence=None)
+        _, off = _run(tiny_writer, cloud, seed=seed, min_evidence=None, box_fit="off")
         events, fitted = _run(tiny_writer, cloud, seed=seed, min_evidence=None, box_fit="scan")
         assert [e.data["object"] for e in events if e.type == "object"] == [o.model_dump(mode="json") for o in fitted.objects]
         assert [(o.id, o.label, o.yaw, o.evidence) for o in fitted.objects] == [(o.id, o.label, o.yaw, o.evidence) for o in off.objects]

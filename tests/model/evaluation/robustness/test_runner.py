@@ -23,6 +23,7 @@ from graphwrit3r.model.evaluation.robustness.runner import (
 from graphwrit3r.model.evaluation.runner import EvalModality
 from graphwrit3r.model.synth import SynthConfig
 from graphwrit3r.model.synth.parts import Kind
+from graphwrit3r.schemas import GenerateOptions
 
 CONFIG = SynthConfig(min_points=4_000, max_points=6_000, min_splats=4_000, max_splats=6_000)
 BENCH = Path(__file__).resolve().parents[4] / "bench" / "bench_robustness.py"
@@ -119,5 +120,7 @@ def test_bench_cli_runs_each_box_fit_setting_on_the_same_rooms(tiny_checkpoint, 
     assert bench.main(argv) == 0
     document = json.loads(out.read_text())
     assert sorted(document["modalities"]) == ["pcd box_fit=off", "pcd box_fit=scan"]
-    assert document["options"]["box_fit=scan"]["box_fit"] == "scan"
+    options = document["options"]  # each setting's options where they differ from the defaults
+    default = GenerateOptions().box_fit.value
+    assert [options[f"box_fit={b}"].get("box_fit", default) for b in ("off", "scan")] == ["off", "scan"]
     assert all(r["rooms"] == 1 for rows in document["modalities"].values() for r in rows)
