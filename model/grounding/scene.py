@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import time
 from collections import Counter
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -68,7 +69,6 @@ class SceneGrounding:
         self._dropped: dict[int, tuple[str, str]] = {}  # id -> (label, why: "evidence" or "no_room")
         self.seconds = 0.0  # time spent grounding this scene (the benchmark reads it)
         self._structure: RoomStructure | None = None
-        self._floor_z: tuple[float | None] | None = None  # measured once, on first use
 
     @classmethod
     def from_prepared(cls, scene: PreparedScene, **settings) -> SceneGrounding:
@@ -138,17 +138,20 @@ class SceneGrounding:
 
     def floor_height(self) -> float | None:
         """The height of the scan's floor surface (the middle of its samples), or a decoded floor's; None without either."""
-        if self._floor_z is None:
-            floor_z = self.structure.floor_z
-            if floor_z is not None:
-                z = self.cells.centers[:, 2]
-                band = np.abs(z - floor_z) <= FLOOR_LAYER / 2
-                floor_z = float(np.average(z[band], weights=self.cells.counts[band])) if band.any() else floor_z
-            self._floor_z = (floor_z,)
-        if self._floor_z[0] is not None:
-            return self._floor_z[0]
+        if self._scan_floor_height is not None:
+            return self._scan_floor_height
         floors = [o for o in self._kept.values() if o.label.strip().lower() in FLOOR_LABELS]
         return float(np.median([o.center[2] for o in floors])) if floors else None
+
+    @cached_property
+    def _scan_floor_height(self) -> float | None:
+        """The mean height of the samples in a band about the room structure's floor plane, measured once."""
+        floor_z = self.structure.floor_z
+        if floor_z is None:
+            return None
+        z = self.cells.centers[:, 2]
+        band = np.abs(z - floor_z) <= FLOOR_LAYER / 2
+        return float(np.average(z[band], weights=self.cells.counts[band])) if band.any() else floor_z
 
     def keeps(self, obj: SceneObject) -> bool:
         return self.drop_reason(obj) is None
