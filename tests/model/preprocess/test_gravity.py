@@ -132,13 +132,13 @@ def test_furniture_skew_leaves_out_floor_ceiling_and_walls():
 def test_furniture_lying_clearly_low_along_y_turns_a_room_whose_z_could_be_a_storey():
     extents, skews = np.array([5.0, 2.8, 3.0]), np.array([0.3, 0.05, 0.05])  # all-point skews decide nothing
     assert _vertical_axis(FILE_AXES, extents, skews, np.array([0.0, -0.28, 0.05])) == 1
-    assert _vertical_axis(FILE_AXES, extents, skews, np.array([0.0, -0.28, 0.2])) == 2  # z's furniture is low too
+    assert _vertical_axis(FILE_AXES, extents, skews, np.array([0.0, -0.28, 0.26])) == 2  # z's furniture is nearly as low
     assert _vertical_axis(FILE_AXES, np.array([5.0, 3.8, 3.0]), skews, np.array([0.0, -0.4, 0.0])) == 2  # y taller than a room
 
 
 # generated rooms that the all-point mass skews could not tell from z-up ones (a room as deep along
-# its y as it is tall, furniture along one wall); the furniture alone can
-HARD_ROOMS = [("v3", 303), ("v3", 310), ("v4", 2)]
+# its y as it is tall, furniture along one wall, a kitchen's counters all in one half); the furniture alone can
+HARD_ROOMS = [("v3", 303), ("v3", 310), ("v4", 0), ("v4", 2)]
 
 
 @pytest.fixture(scope="module")
