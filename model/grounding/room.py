@@ -54,12 +54,16 @@ class RoomStructure:
         return self.floor and self.walls
 
 
-def room_structure(centers: np.ndarray) -> RoomStructure:
-    """Floor and walls of the scan whose occupied cell centres (metres, z up) are ``centers``."""
+def room_structure(centers: np.ndarray, wall_yaw: float | None = None) -> RoomStructure:
+    """Floor and walls of the scan whose occupied cell centres (metres, z up) are ``centers``.
+
+    ``wall_yaw``: the walls' direction when the caller has measured it already (the writer does,
+    to align the scan); None measures it on ``centers``, most of this function's cost.
+    """
     xyz = np.asarray(centers, np.float64).reshape(-1, 3)
     if len(xyz) == 0:
         return RoomStructure(False, None, 0.0)
-    xyz = turn_about_z(xyz, -estimate_wall_yaw(xyz))
+    xyz = turn_about_z(xyz, -(estimate_wall_yaw(xyz) if wall_yaw is None else wall_yaw))
     z = xyz[:, 2]
     bottom, top = np.percentile(z, [0.5, 99.5])
     plan = np.floor(xyz[:, :2] / PLAN_CELL).astype(np.int64)

@@ -58,9 +58,11 @@ class SceneGrounding:
         drop_objects: bool = True,
         non_room_min_evidence: float | None = None,
         fit_boxes: bool = False,
+        wall_yaw: float | None = None,
     ) -> None:
         self.cells = cells
         self.fit_boxes = fit_boxes
+        self.wall_yaw = wall_yaw  # the walls' direction in the cells' frame when known (the room check measures it otherwise)
         self.min_evidence = min_evidence if drop_objects else None
         self.min_consistency = min_consistency
         self.non_room_min_evidence = non_room_min_evidence
@@ -72,7 +74,12 @@ class SceneGrounding:
 
     @classmethod
     def from_prepared(cls, scene: PreparedScene, **settings) -> SceneGrounding:
-        """Grounding over the voxels the writer built, turned back into the input (graph) frame."""
+        """Grounding over the voxels the writer built, turned back into the input (graph) frame.
+
+        The walls' direction the writer measured to align the scan is the room check's too: measuring
+        it again on the cells was most of grounding's cost. A scan the writer left unturned (walls
+        not aligned, or none found) is measured as before.
+        """
         started = time.perf_counter()
         centers, counts = [], []
         for encoder_input in (scene.point, scene.splat):
@@ -82,7 +89,10 @@ class SceneGrounding:
             members = encoder_input.sample_voxel
             counts.append(np.bincount(members[members >= 0], minlength=n)[:n] if members is not None else np.ones(n))
             centers.append(scene.wall_alignment.to_input(scene.grid.cell_centers(encoder_input.grid_coord)))
-        grounding = cls(ScanCells(np.concatenate(centers), np.concatenate(counts), scene.grid.cell_size), **settings)
+        alignment = scene.wall_alignment
+        wall_yaw = None if alignment.is_identity else alignment.angle
+        cells = ScanCells(np.concatenate(centers), np.concatenate(counts), scene.grid.cell_size)
+        grounding = cls(cells, wall_yaw=wall_yaw, **settings)
         grounding.seconds += time.perf_counter() - started
         return grounding
 
@@ -178,7 +188,7 @@ class SceneGrounding:
     def structure(self) -> RoomStructure:
         if self._structure is None:
             started = time.perf_counter()
-            self._structure = room_structure(self.cells.centers)
+            self._structure = room_structure(self.cells.centers, self.wall_yaw)
             self.seconds += time.perf_counter() - started
         return self._structure
 

@@ -3,11 +3,15 @@
 import numpy as np
 import pytest
 
+from graphwrit3r.model.grounding.room import room_structure
 from graphwrit3r.model.grounding.scene import SceneGrounding
+from graphwrit3r.model.preprocess.scene import prepare_scene
+from graphwrit3r.model.preprocess.upright import upright_scans
+from graphwrit3r.model.synth import generate_scene, scene_seed
 from graphwrit3r.schemas.graph import Relationship, SceneObject
 from graphwrit3r.schemas.options import DEFAULT_MIN_EVIDENCE, DEFAULT_NON_ROOM_MIN_EVIDENCE
 
-from .conftest import outdoor_blob
+from .conftest import LIGHT, outdoor_blob
 
 
 def _invented(room, start_id: int) -> list[SceneObject]:
@@ -158,3 +162,22 @@ def test_the_default_non_room_bar_keeps_a_lone_piece_boxed_whole(index):
     assert [o.id for o in kept] == [truth.objects[0].id]
     warning = next(w for w in grounding.warnings() if w.code == "no_room_structure")
     assert warning.dropped is None and "no object was dropped" in warning.message
+
+
+def test_grounding_over_the_writers_voxels_takes_its_wall_direction_and_keeps_the_same_objects():
+    """The room check reuses the direction the writer aligned the scan by; what it keeps is what measuring it again kept."""
+    scene = generate_scene(scene_seed("test", 4), LIGHT)
+    upright = upright_scans(scene.point_cloud, None)
+    prepared = prepare_scene(upright.point_cloud, None, cell_size=0.05, max_voxels=100_000)
+    prepared.wall_alignment = upright.wall_alignment
+    settings = {"min_evidence": DEFAULT_MIN_EVIDENCE, "non_room_min_evidence": DEFAULT_NON_ROOM_MIN_EVIDENCE, "fit_boxes": True}
+    reused = SceneGrounding.from_prepared(prepared, **settings)
+    measured = SceneGrounding(reused.cells, **settings)
+    assert reused.wall_yaw == upright.wall_alignment.angle != 0.0 and measured.wall_yaw is None
+    assert reused.structure == room_structure(reused.cells.centers, upright.wall_alignment.angle)
+    assert (reused.structure.floor, reused.structure.floor_z, reused.structure.walls) == (
+        measured.structure.floor, measured.structure.floor_z, measured.structure.walls)
+    decoded = list(scene.graph.objects) + _invented(scene, 1000)
+    kept, _ = reused.ground(decoded, [])
+    assert kept == measured.ground(decoded, [])[0]
+    assert 0 < len(kept) < len(decoded)
