@@ -108,27 +108,29 @@ def object_evidence(box: Box, cells: ScanCells) -> ObjectEvidence:
     depth = half - np.abs(local)  # distance inside from the nearer face, per axis
     in_core = np.all(depth > shell, axis=1)
     tall = box.size[2] > SUPPORT_MIN_HEIGHT
+    # patches along each axis: a face's patches are those of its two other axes, and the height's
+    # slices are the patches along z, so one index per axis serves every face and the height
+    patches = [int(min(max(round(2 * half[k] / PATCH_SIZE), 1), MAX_PATCHES)) for k in range(3)]
+    patch = [
+        np.clip(((local[:, k] + half[k]) / (2 * half[k]) * m).astype(np.int64), 0, m - 1)
+        for k, m in enumerate(patches)
+    ]
+    on_shell = depth <= shell
+    positive_side = local >= 0
     shares = []
     for axis in range(3):
-        others = [k for k in range(3) if k != axis]
-        n = [int(min(max(round(2 * half[k] / PATCH_SIZE), 1), MAX_PATCHES)) for k in others]
+        first, second = (k for k in range(3) if k != axis)
+        face_patches = patch[first] * patches[second] + patch[second]
         for positive in (True, False):
             if axis == 2 and tall and not positive:
                 continue  # the underside: only the support band, left out above
-            on_face = (depth[:, axis] <= shell[axis]) & ((local[:, axis] >= 0) == positive)
-            if not on_face.any():
-                shares.append(0.0)
-                continue
-            patch = [
-                np.clip(((local[on_face, k] + half[k]) / (2 * half[k]) * m).astype(np.int64), 0, m - 1)
-                for k, m in zip(others, n, strict=True)
-            ]
-            shares.append(len(np.unique(patch[0] * n[1] + patch[1])) / (n[0] * n[1]))
+            on_face = on_shell[:, axis] & (positive_side[:, axis] == positive)
+            observed = np.count_nonzero(np.bincount(face_patches[on_face], minlength=1))
+            shares.append(observed / (patches[first] * patches[second]))
     surface = float(np.mean(sorted(shares, reverse=True)[:OBSERVED_FACES]))
-    slices = int(min(max(round(2 * half[2] / PATCH_SIZE), 1), MAX_PATCHES))
-    level = np.clip(((local[:, 2] + half[2]) / (2 * half[2]) * slices).astype(np.int64), 0, slices - 1)
+    slices = patches[2]
     bottom_slice = int(np.clip((SUPPORT_BAND / (2 * half[2]) * slices), 0, slices - 1)) if tall else 0
-    height = len(np.unique(level)) / (slices - bottom_slice)
+    height = np.count_nonzero(np.bincount(patch[2])) / (slices - bottom_slice)
     interior = float(counts[in_core].sum() / points)
     return ObjectEvidence(points, surface, min(height, 1.0), interior, evidence_score(points, surface, min(height, 1.0), interior))
 

@@ -4,7 +4,17 @@ import numpy as np
 import pytest
 
 from graphwrit3r.model.geometry.box import Box
-from graphwrit3r.model.grounding.evidence import SUPPORT_BAND, ScanCells, evidence_score, object_evidence
+from graphwrit3r.model.grounding.evidence import (
+    MAX_PATCHES,
+    OBSERVED_FACES,
+    PATCH_SIZE,
+    SHELL_SHARE,
+    SUPPORT_BAND,
+    SUPPORT_MIN_HEIGHT,
+    ScanCells,
+    evidence_score,
+    object_evidence,
+)
 
 CELL = 0.025
 
@@ -97,3 +107,55 @@ def test_near_slices_the_axis_aligned_bounds():
     assert len(xyz) == len(counts) > 0
     assert np.all(xyz[:, :2] >= corners.min(axis=0)) and np.all(xyz[:, :2] <= corners.max(axis=0))
     assert np.all(np.abs(xyz[:, 2] - 5.0) <= 0.5)
+
+
+def _reference_measures(box: Box, cells: ScanCells) -> tuple[int, float, float, float]:
+    """The measures as the module's docstring states them, face by face with ``np.unique``: what the
+    shared per-axis patch indices must reproduce exactly."""
+    margin = cells.cell_size
+    xyz, counts = cells.near(box, margin)
+    half = np.asarray(box.size, np.float64) / 2
+    local = np.c_[box.to_local_xy(xyz[:, :2]), xyz[:, 2] - box.center[2]]
+    inside = np.all(np.abs(local) <= half + margin, axis=1)
+    tall = box.size[2] > SUPPORT_MIN_HEIGHT
+    if tall:
+        inside &= local[:, 2] > SUPPORT_BAND - half[2]
+    local, counts = local[inside], counts[inside]
+    points = int(counts.sum())
+    if points == 0:
+        return 0, 0.0, 0.0, 0.0
+    shell = np.minimum(np.maximum(SHELL_SHARE * 2 * half, 2 * cells.cell_size), half)
+    depth = half - np.abs(local)
+    shares = []
+    for axis in range(3):
+        others = [k for k in range(3) if k != axis]
+        n = [int(min(max(round(2 * half[k] / PATCH_SIZE), 1), MAX_PATCHES)) for k in others]
+        for positive in (True, False):
+            if axis == 2 and tall and not positive:
+                continue
+            on_face = (depth[:, axis] <= shell[axis]) & ((local[:, axis] >= 0) == positive)
+            patch = [np.clip(((local[on_face, k] + half[k]) / (2 * half[k]) * m).astype(np.int64), 0, m - 1)
+                     for k, m in zip(others, n, strict=True)]
+            shares.append(len(np.unique(patch[0] * n[1] + patch[1])) / (n[0] * n[1]))
+    slices = int(min(max(round(2 * half[2] / PATCH_SIZE), 1), MAX_PATCHES))
+    level = np.clip(((local[:, 2] + half[2]) / (2 * half[2]) * slices).astype(np.int64), 0, slices - 1)
+    bottom_slice = int(np.clip(SUPPORT_BAND / (2 * half[2]) * slices, 0, slices - 1)) if tall else 0
+    surface = float(np.mean(sorted(shares, reverse=True)[:OBSERVED_FACES]))
+    height = min(len(np.unique(level)) / (slices - bottom_slice), 1.0)
+    return points, surface, height, float(counts[np.all(depth > shell, axis=1)].sum() / points)
+
+
+def test_every_measure_matches_the_face_by_face_reference_on_a_generated_room(room):
+    cells = _cells(room.point_cloud.xyz)
+    rng = np.random.default_rng(0)
+    boxes = [Box.from_object(o) for o in room.graph.objects]
+    # decoded boxes are off: shifted, scaled and turned copies, and boxes half out of the scan
+    boxes += [Box(tuple(np.asarray(b.center) + rng.normal(0, 0.3, 3)), tuple(np.asarray(b.size) * rng.uniform(0.5, 1.8, 3)),
+                  b.yaw + rng.normal(0, 0.3)) for b in boxes]
+    measured = 0
+    for box in boxes:
+        got = object_evidence(box, cells)
+        points, surface, height, interior = _reference_measures(box, cells)
+        assert (got.points, got.surface, got.height, got.interior) == (points, surface, height, interior)
+        measured += points > 0
+    assert measured > len(boxes) // 2  # most boxes touch the scan: the comparison is not of empty measures
