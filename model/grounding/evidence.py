@@ -74,6 +74,8 @@ class ScanCells:
         self.centers = centers[order]
         self.counts = np.asarray(counts, np.int64).reshape(-1)[order]
         self.cell_size = float(cell_size)
+        # contiguous columns: every box's slice is tested along y and z, a strided column costs twice as much
+        self._x, self._y, self._z = (np.ascontiguousarray(self.centers[:, k]) for k in range(3))
 
     def __len__(self) -> int:
         return int(self.centers.shape[0])
@@ -83,10 +85,10 @@ class ScanCells:
         corners = box.corners_xy()
         lo = np.r_[corners.min(axis=0) - margin, box.bottom - margin]
         hi = np.r_[corners.max(axis=0) + margin, box.top + margin]
-        start, stop = np.searchsorted(self.centers[:, 0], [lo[0], hi[0]], side="left")
-        xyz = self.centers[start:stop]
-        keep = np.all((xyz[:, 1:] >= lo[1:]) & (xyz[:, 1:] <= hi[1:]), axis=1)
-        return xyz[keep], self.counts[start:stop][keep]
+        start, stop = np.searchsorted(self._x, [lo[0], hi[0]], side="left")
+        y, z = self._y[start:stop], self._z[start:stop]
+        keep = (y >= lo[1]) & (y <= hi[1]) & (z >= lo[2]) & (z <= hi[2])
+        return self.centers[start:stop][keep], self.counts[start:stop][keep]
 
 
 def object_evidence(box: Box, cells: ScanCells) -> ObjectEvidence:
