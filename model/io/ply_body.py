@@ -105,7 +105,19 @@ def read_binary_elements(
     path: str | os.PathLike, header: PlyHeader, wanted: set[str], file_size: int
 ) -> dict[str, np.ndarray]:
     """Read-only structured arrays, mapped from the file in its byte order, for the ``wanted`` elements."""
-    out: dict[str, np.ndarray] = {}
+    offsets = binary_element_offsets(path, header, wanted, file_size)
+    return {name: _read_rows(path, header.element(name), header, offset) for name, offset in offsets.items()}
+
+
+def binary_element_offsets(
+    path: str | os.PathLike, header: PlyHeader, wanted: set[str], file_size: int
+) -> dict[str, int]:
+    """Body offset of each ``wanted`` element, after checking its rows lie inside the file.
+
+    Raises ``ply_truncated`` when the rows run past the end, ``count_mismatch`` when whole rows
+    follow the last element's declared count, and refuses list properties in a wanted element.
+    """
+    out: dict[str, int] = {}
     offset = header.header_bytes
     remaining = set(wanted) & {e.name for e in header.elements}
     for index, element in enumerate(header.elements):
@@ -128,7 +140,7 @@ def read_binary_elements(
                     f"(at least {excess // element.row_bytes()} more rows than declared)",
                     element=element.name, declared=element.count, excess_bytes=excess,
                 )
-            out[element.name] = _read_rows(path, element, header, offset)
+            out[element.name] = offset
             remaining.discard(element.name)
         offset += size
     return out

@@ -18,7 +18,7 @@ from graphwrit3r.model.io.clean import clean_scan
 from graphwrit3r.model.io.decompress import GZIP_MAGIC, gunzip_bounded
 from graphwrit3r.model.io.errors import ScanErrorCode, scan_error
 from graphwrit3r.model.io.limits import DEFAULT_LIMITS, ReadLimits
-from graphwrit3r.model.io.ply_body import read_ascii_elements, read_binary_elements
+from graphwrit3r.model.io.ply_body import binary_element_offsets, read_ascii_elements, read_binary_elements
 from graphwrit3r.model.io.ply_header import PlyEncoding, PlyHeader, parse_ply_header
 from graphwrit3r.model.io.ply_scan import (
     FORMAT_PLY_3DGS,
@@ -30,6 +30,12 @@ from graphwrit3r.model.io.ply_scan import (
     gaussians_from_supersplat,
     needed_elements,
     point_cloud_from_vertex,
+)
+from graphwrit3r.model.io.ply_stream import (
+    gaussians_layout,
+    point_cloud_layout,
+    stream_gaussians,
+    stream_point_cloud,
 )
 from graphwrit3r.model.io.splat_format import SPLAT_RECORD, decode_splat_bytes
 from graphwrit3r.model.io.spz import SPZ_MAGIC_BYTES, decode_spz_bytes
@@ -135,6 +141,9 @@ def _read_ply(path: Path, size: int, fmt: str, header: PlyHeader, limits: ReadLi
                              size=size, limit=limits.max_ascii_bytes)
         elements = read_ascii_elements(path, header, wanted, size)
     else:
+        streamed = _stream_ply(path, size, fmt, header)
+        if streamed is not None:
+            return streamed
         elements = read_binary_elements(path, header, wanted, size)
     if fmt == FORMAT_PLY_SUPERSPLAT:
         sh = header.element("sh")
@@ -145,6 +154,22 @@ def _read_ply(path: Path, size: int, fmt: str, header: PlyHeader, limits: ReadLi
     if fmt == FORMAT_PLY_3DGS:
         return gaussians_from_3dgs(elements["vertex"], count_sh_rest(header))
     return point_cloud_from_vertex(elements["vertex"])
+
+
+def _stream_ply(path: Path, size: int, fmt: str, header: PlyHeader) -> PointCloud | GaussianSplat | None:
+    """The scan read through ``ply_stream`` when its vertex layout is one that path handles, else None."""
+    vertex = header.element("vertex")
+    if fmt == FORMAT_PLY_POINT_CLOUD:
+        layout = point_cloud_layout(vertex, header.encoding)
+        if layout is not None:
+            offset = binary_element_offsets(path, header, {"vertex"}, size)["vertex"]
+            return stream_point_cloud(path, vertex, offset, layout)
+    elif fmt == FORMAT_PLY_3DGS:
+        layout = gaussians_layout(vertex, header.encoding)
+        if layout is not None:
+            offset = binary_element_offsets(path, header, {"vertex"}, size)["vertex"]
+            return stream_gaussians(path, vertex, offset, layout, count_sh_rest(header))
+    return None
 
 
 def _read_compressed_splats(path: Path, size: int, fmt: str, limits: ReadLimits) -> GaussianSplat:
