@@ -19,8 +19,12 @@ def best_of(fn: Callable[[], object], repeats: int) -> float:
     return min(times)
 
 
-def turned_times(runs: dict[str, Callable[[], T]], rounds: int) -> tuple[dict[str, list[float]], dict[str, T]]:
+def turned_times(runs: dict[str, Callable[[], T]], rounds: int,
+                 clock: Callable[[], float] = time.perf_counter) -> tuple[dict[str, list[float]], dict[str, T]]:
     """Every round's seconds of each named function, the order turned each round, plus each one's last result.
+
+    ``clock`` may be ``time.process_time`` on a loaded machine: CPU seconds (user and system)
+    leave out the time the process waits for a core, which wall-clock rounds mostly measure there.
 
     Why turned: whichever variant runs first or last in a round meets a colder or warmer machine;
     alternating the order gives every variant both positions. Round ``r`` of every list ran
@@ -30,9 +34,9 @@ def turned_times(runs: dict[str, Callable[[], T]], rounds: int) -> tuple[dict[st
     results: dict[str, T] = {}
     for r in range(rounds):
         for name in list(runs)[:: 1 if r % 2 == 0 else -1]:
-            start = time.perf_counter()
+            start = clock()
             results[name] = runs[name]()
-            times[name].append(time.perf_counter() - start)
+            times[name].append(clock() - start)
     return times, results
 
 
