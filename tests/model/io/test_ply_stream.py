@@ -141,3 +141,32 @@ def test_layouts_the_stream_does_not_handle_are_left_to_the_general_reader(tmp_p
     header, vertex = _header(big)
     assert point_cloud_layout(vertex, header.encoding) is None
     np.testing.assert_array_equal(read_scan(big).xyz, _stack(_cloud_rows(3, 0, False), "xyz"))
+
+
+def test_vertex_rows_after_other_elements_are_found_and_read_as_plyfile_reads_them(tmp_path):
+    n = 2 * CHUNK + 3
+    camera = np.zeros(2, [("fx", "<f4"), ("fy", "<f4")])
+    faces = np.array([([0, 1, 2],), ([1, 2, 3, 4],)], dtype=[("vertex_indices", "O")])
+    path = tmp_path / "mixed.ply"
+    plyfile.PlyData([plyfile.PlyElement.describe(faces, "face", len_types={"vertex_indices": "u1"},
+                                                 val_types={"vertex_indices": "i4"}),
+                     plyfile.PlyElement.describe(camera, "camera"),
+                     plyfile.PlyElement.describe(_cloud_rows(n, seed=5, normals=True), "vertex")],
+                    byte_order="<").write(str(path))
+    cloud = read_scan(path)
+    v = plyfile.PlyData.read(str(path))["vertex"]
+    np.testing.assert_array_equal(cloud.xyz, _stack(v, "xyz"))
+    np.testing.assert_array_equal(cloud.normals, _stack(v, ("nx", "ny", "nz")))
+    np.testing.assert_array_equal(cloud.rgb_as_stored, _stack(v, ("red", "green", "blue")))
+
+
+def test_many_chunks_of_splats_match_the_whole_array_activations_bit_for_bit(tmp_path):
+    path = tmp_path / "many.ply"
+    rows = _splat_rows(60_000, seed=9)
+    _write(path, rows)
+    header, vertex = _header(path)
+    splat = stream_gaussians(path, vertex, header.header_bytes, gaussians_layout(vertex, header.encoding))
+    quat, _ = normalize_quat(_stack(rows, ("rot_0", "rot_1", "rot_2", "rot_3")))
+    np.testing.assert_array_equal(splat.quat, quat)
+    np.testing.assert_array_equal(splat.opacity, sigmoid(rows["opacity"]))
+    np.testing.assert_array_equal(splat.rgb, dc_to_rgb(_stack(rows, ("f_dc_0", "f_dc_1", "f_dc_2"))))
