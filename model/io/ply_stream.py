@@ -137,7 +137,7 @@ class _Gatherer:
 
     def __init__(self, out: np.ndarray, buf: np.ndarray, offset: int, stride: int, chunk_rows: int) -> None:
         n = out.shape[0]
-        self.width = out.itemsize * (out.size // max(n, 1)) if n else out.itemsize
+        self.width = out.strides[0]  # bytes per output row (``out`` is C-contiguous)
         self._flat = out.reshape(-1).view(np.uint8)
         item = _power_of_two_at_least(self.width)
         self._item = item if item <= MAX_GATHER_ITEM else self.width
