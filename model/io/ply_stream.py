@@ -13,6 +13,7 @@ both paths give the same arrays.
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Iterator
 
@@ -119,6 +120,23 @@ def row_chunks(path: str | os.PathLike, element: PlyElement, offset: int, chunk_
             yield start, rows
 
 
+@functools.cache
+def overlapping_writes_in_order() -> bool:
+    """Whether this numpy copies items into a self-overlapping destination one after another in
+    row order, which the 16-byte-at-a-12-byte-stride write relies on; numpy does not document it,
+    so it is checked once on a small probe and the exact-width copy is used where it fails."""
+    rows, width, item = 64, 12, 16
+    rng = np.random.default_rng(0)
+    source = rng.integers(0, 256, (rows, item), dtype=np.uint8)
+    expected = source[:, :width].copy()
+    flat = np.zeros(rows * width, np.uint8)
+    void = np.dtype(f"V{item}")
+    out = np.ndarray((rows - 1,), void, buffer=flat, strides=(width,))
+    out[:] = source[: rows - 1].reshape(-1).view(void)
+    flat[(rows - 1) * width :] = expected[-1]
+    return bool(np.array_equal(flat.reshape(rows, width), expected))
+
+
 def _power_of_two_at_least(width: int) -> int:
     return 1 << (width - 1).bit_length()
 
@@ -140,7 +158,7 @@ class _Gatherer:
         self.width = out.strides[0]  # bytes per output row (``out`` is C-contiguous)
         self._flat = out.reshape(-1).view(np.uint8)
         item = _power_of_two_at_least(self.width)
-        self._item = item if item <= MAX_GATHER_ITEM else self.width
+        self._item = item if item <= MAX_GATHER_ITEM and (item == self.width or overlapping_writes_in_order()) else self.width
         void = np.dtype(f"V{self._item}")
         self._source = np.ndarray((chunk_rows,), void, buffer=buf, offset=offset, strides=(stride,))
         if self._item == self.width:

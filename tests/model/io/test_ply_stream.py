@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from graphwrit3r.model.io import read_scan
+from graphwrit3r.model.io import ply_stream, read_scan
 from graphwrit3r.model.io.ply_header import parse_ply_header
 from graphwrit3r.model.io.ply_stream import (
     gaussians_layout,
+    overlapping_writes_in_order,
     point_cloud_layout,
     stream_gaussians,
     stream_point_cloud,
@@ -170,3 +171,20 @@ def test_many_chunks_of_splats_match_the_whole_array_activations_bit_for_bit(tmp
     np.testing.assert_array_equal(splat.quat, quat)
     np.testing.assert_array_equal(splat.opacity, sigmoid(rows["opacity"]))
     np.testing.assert_array_equal(splat.rgb, dc_to_rgb(_stack(rows, ("f_dc_0", "f_dc_1", "f_dc_2"))))
+
+
+def test_this_numpy_writes_overlapping_items_in_order_so_the_fast_gather_is_used():
+    assert overlapping_writes_in_order()
+
+
+@pytest.mark.parametrize("n", [1, CHUNK + 1, 3 * CHUNK + 2])
+def test_a_numpy_that_reorders_overlapping_writes_gets_the_exact_width_copy(tmp_path, monkeypatch, n):
+    monkeypatch.setattr(ply_stream, "overlapping_writes_in_order", lambda: False)
+    path = tmp_path / "c.ply"
+    _write(path, _cloud_rows(n, seed=100 + n, normals=True))
+    header, vertex = _header(path)
+    cloud = stream_point_cloud(path, vertex, header.header_bytes, point_cloud_layout(vertex, header.encoding),
+                               chunk_rows=CHUNK)
+    v = plyfile.PlyData.read(str(path))["vertex"]
+    np.testing.assert_array_equal(cloud.xyz, _stack(v, "xyz"))
+    np.testing.assert_array_equal(cloud.normals, _stack(v, ("nx", "ny", "nz")))
