@@ -150,6 +150,9 @@ class GraphWriter:
             "decode": (t_dec - t_enc) * 1000,
         }
         second = [i for i in everyone if _separate_pass(runs[i].options) and _can_relate(runs[i])]
+        for i in everyone:
+            if i not in second:
+                runs[i].result.prompt_kv = None  # no relationships pass will start from it
         if second:
             for i in second:
                 yield DecodeEvent("stage", {"stage": "relate"}, i)
@@ -178,18 +181,22 @@ class GraphWriter:
                 object_to_binned(run.prepared.wall_alignment.given_to_aligned(o), run.prepared.bin_origin, self.config.bins, k)
                 for k, o in enumerate(opt.objects)
             ]
-        elif _separate_pass(opt):
+        separate = given is None and _separate_pass(opt)
+        if separate:
             opt = opt.model_copy(update={"max_relationships": 0})
         end_objects = partial(run.merger.runaway, opt.max_repeats)
         run.start_pass(run.given_ids, decodes_objects=given is None)
-        return DecodeRequest(self.prompt.embeds(self.model, run.scan_tokens, given), opt, given, end_objects)
+        # kept for the relationships pass, whose prompt is this one and then the kept objects
+        return DecodeRequest(self.prompt.embeds(self.model, run.scan_tokens, given), opt, given, end_objects,
+                             keep_prompt_kv=separate)
 
     def _relationships_pass(self, run: SceneRun) -> DecodeRequest:
         """The relationships pass: the prompt holds the kept objects, renumbered by their position."""
         given = [binned.model_copy(update={"id": k}) for k, (binned, _) in enumerate(run.kept)]
         budget = run.options.model_copy(update={"max_new_tokens": run.options.max_new_tokens - run.result.tokens})
         run.start_pass([public.id for _, public in run.kept], decodes_objects=False)
-        return DecodeRequest(self.prompt.embeds(self.model, run.scan_tokens, given), budget, given)
+        return DecodeRequest(self.prompt.embeds(self.model, run.scan_tokens, given), budget, given,
+                             prompt_kv=run.result.prompt_kv)
 
     def _stream_partitioned(
         self, scenes: list[SceneRequest], should_stop: Callable[[], bool] | None

@@ -22,7 +22,7 @@ import numpy as np
 import torch
 from transformers import DynamicCache
 
-from graphwrit3r.model.generation.static_kv import StaticKVDecoder, supports_static_kv
+from graphwrit3r.model.generation.static_kv import PromptKV, StaticKVDecoder, supports_static_kv
 from graphwrit3r.model.language.codec import (
     OBJECT_PATTERN,
     RELATIONSHIP_PATTERN,
@@ -68,6 +68,8 @@ class DecodeRequest:
     options: GenerateOptions
     given_objects: list[BinnedObject] | None = None  # relation-only mode: already in the prompt
     end_objects: Callable[[], bool] | None = None  # True: close the objects list after the current object
+    keep_prompt_kv: bool = False  # hand the prompt's keys and values back (``DecodeResult.prompt_kv``)
+    prompt_kv: PromptKV | None = None  # an earlier pass's prompt that this prompt starts with: not computed again
 
 
 @dataclass
@@ -79,6 +81,7 @@ class DecodeResult:
     tokens: int = 0
     text: str = ""
     stop_reason: str = ""
+    prompt_kv: PromptKV | None = None  # when the request asked for it and the static KV cache ran
 
 
 class GrammarTokenizer:
@@ -484,6 +487,35 @@ def decode(
         torch.set_num_threads(before)
 
 
+def _prefill(forward: StaticKVDecoder | HFForward, prompts: list[torch.Tensor],
+             start: torch.Tensor | None = None) -> tuple[torch.Tensor, np.ndarray]:
+    """Feed the left-padded ``prompts`` (row i from position ``start[i]``, 0 when None): last logits, next positions."""
+    inputs, filled = _left_pad(prompts)
+    positions = (filled.long().cumsum(1) - 1).clamp(min=0)
+    if start is not None:
+        positions = positions + start[:, None]
+    next_position = filled.sum(1).cpu().numpy() + (0 if start is None else start.cpu().numpy())
+    return forward.forward(positions, None if bool(filled.all()) else filled, inputs_embeds=inputs), next_position
+
+
+def _static_prefill(forward: StaticKVDecoder, requests: Sequence[DecodeRequest], prompts: list[torch.Tensor],
+                    states: list[_SceneState]) -> tuple[torch.Tensor, np.ndarray]:
+    """The prefill on the static cache: a row whose prompt starts with an earlier pass's (``prompt_kv``)
+    feeds only the rest; rows that asked keep their prompt's keys and values for a later pass."""
+    earlier = [r.prompt_kv if r.prompt_kv is not None and r.prompt_kv.prefixes(p) else None
+               for r, p in zip(requests, prompts, strict=True)]
+    if any(e is not None for e in earlier):
+        start = forward.write_prompts(earlier)
+        rests = [p if e is None else p[e.length :] for e, p in zip(earlier, prompts, strict=True)]
+        result = _prefill(forward, rests, start)
+    else:
+        result = _prefill(forward, prompts)
+    for row, (request, state) in enumerate(zip(requests, states, strict=True)):
+        if request.keep_prompt_kv and earlier[row] is None:
+            state.result.prompt_kv = forward.prompt_kv(row, prompts[row])
+    return result
+
+
 def _decode(llm, gtok, requests, pad_token_id, should_stop, progress_every, static_kv):
     states = [_SceneState(i, r, gtok) for i, r in enumerate(requests)]
     if should_stop is not None and should_stop():  # compiling big grammars and the prefill take a while too
@@ -491,19 +523,18 @@ def _decode(llm, gtok, requests, pad_token_id, should_stop, progress_every, stat
     batch = len(states)
     embed = llm.get_input_embeddings()
     device = embed.weight.device
-    inputs, filled = _left_pad([r.prompt_embeds.to(device=device, dtype=embed.weight.dtype) for r in requests])
+    prompts = [r.prompt_embeds.to(device=device, dtype=embed.weight.dtype) for r in requests]
     if static_kv is None:
         static_kv = use_static_kv(llm)
     if static_kv:
         budget = max(min(r.options.max_new_tokens, 1024) for r in requests)
-        forward = StaticKVDecoder(llm, batch, inputs.shape[1] + budget + 64)
+        forward = StaticKVDecoder(llm, batch, max(p.shape[0] for p in prompts) + budget + 64)
+        last_logits, next_position = _static_prefill(forward, requests, prompts, states)
     else:
         forward = HFForward(llm, batch)
-    positions = (filled.long().cumsum(1) - 1).clamp(min=0)
-    next_position = filled.sum(1).cpu().numpy()
+        last_logits, next_position = _prefill(forward, prompts)
     masks = MaskBuffers(batch, gtok)
     steps = _StepInputs(batch, pad_token_id)
-    last_logits = forward.forward(positions, None if bool(filled.all()) else filled, inputs_embeds=inputs)
     reported = [0] * batch
     while True:
         if should_stop is not None and should_stop():

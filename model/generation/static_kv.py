@@ -11,10 +11,15 @@ The weights are taken out of the modules once per decoder (``_LayerWeights``): c
 
 Rows of a batch share one write position: every forward appends ``width`` slots to every row,
 and slots a row did not fill (left padding, a shorter feed) are masked out as keys.
+
+A pass whose prompt starts with an earlier pass's prompt (the relationships pass: the scan prompt,
+then the kept objects) starts from that prompt's keys and values (``PromptKV``) instead of
+computing them again: the keys are stored after the rotary embedding, at the positions they had.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import torch
@@ -29,6 +34,26 @@ def supports_static_kv(llm) -> bool:
     config = llm.config
     layer_types = getattr(config, "layer_types", None) or []
     return "sliding_attention" not in layer_types and not getattr(llm.model, "has_sliding_layers", False)
+
+
+@dataclass(frozen=True)
+class PromptKV:
+    """One row's prompt as the cache holds it: its embeddings and, per layer, its keys and values.
+
+    ``embeds`` [P, H] lets a later pass check that its prompt really starts with this one.
+    """
+
+    embeds: torch.Tensor
+    keys: torch.Tensor  # [layers, kv_heads, P, head_dim], rotary applied at positions 0..P-1
+    values: torch.Tensor
+
+    @property
+    def length(self) -> int:
+        return self.embeds.shape[0]
+
+    def prefixes(self, prompt: torch.Tensor) -> bool:
+        """Whether ``prompt`` [T, H] starts with this prompt and has at least one token after it."""
+        return prompt.shape[0] > self.length and torch.equal(prompt[: self.length], self.embeds.to(prompt))
 
 
 class _LayerWeights(NamedTuple):
@@ -110,6 +135,33 @@ class StaticKVDecoder:
     def _reserve(self, width: int) -> None:
         if self.length + width > self.capacity:
             self._allocate(max(2 * self.capacity, self.length + width))
+
+    def prompt_kv(self, row: int, embeds: torch.Tensor) -> PromptKV:
+        """Row ``row``'s prompt ``embeds`` [P, H], prefilled as the last P slots written (left padding), copied out."""
+        start = self.length - embeds.shape[0]
+        keys = self.keys[:, row, :, start : self.length].clone()
+        values = self.values[:, row, :, start : self.length].clone()
+        return PromptKV(embeds, keys, values)
+
+    def write_prompts(self, prompts: list[PromptKV | None]) -> torch.Tensor:
+        """Start an empty cache from each row's earlier prompt (None: none), right-aligned as a left-padded prefill.
+
+        Returns [batch] long: each row's next position (its prompt length).
+        """
+        if self.length:
+            raise RuntimeError("prompts are written into an empty cache only")
+        lengths = [0 if p is None else p.length for p in prompts]
+        longest = max(lengths)
+        self._reserve(longest)
+        for row, prompt in enumerate(prompts):
+            if prompt is not None:
+                start = longest - prompt.length
+                self.keys[:, row, :, start:longest] = prompt.keys
+                self.values[:, row, :, start:longest] = prompt.values
+                self.valid[row, start:longest] = True
+        self.length = longest
+        self.all_valid = all(n == longest for n in lengths)
+        return torch.tensor(lengths, dtype=torch.long, device=self.device)
 
     def forward(
         self,
