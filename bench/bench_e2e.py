@@ -4,7 +4,9 @@
   ``GraphWriter.generate`` with the bundled model, best of ``--rounds`` rounds with the order
   turned each round, per stage from ``graph.timings_ms``. The in-run baseline is the same room
   with the decoder as it was before the static KV cache: ``GRAPHWRIT3R_STATIC_KV=0`` and the
-  decode threads left at torch's setting (``GRAPHWRIT3R_DECODE_THREADS=0``).
+  decode threads left at torch's setting (``GRAPHWRIT3R_DECODE_THREADS=0``). Its graph is
+  compared with the default's, and so is one more (untimed) of the HF forward on the default's
+  threads: another thread count changes float rounding, which may flip a near-tie argmax.
 * cold start: a fresh interpreter reads the room from a PLY, imports ``graphwrit3r.model``,
   loads the model and answers the first request (best of ``--cold-rounds``), against a fresh
   ``python -c "import torch"`` in the same rounds: what a server start costs beyond torch itself.
@@ -126,9 +128,18 @@ def warm_room(writer: GraphWriter, cloud, options: GenerateOptions, rounds: int)
         wall, stages, objects = min(runs, key=lambda r: r[0])
         out[name] = {"seconds": best[name], "stages_ms": stages, "objects": objects,
                      "relationships": len(graphs[name].relationships)}
-    out["same_graph"] = (graphs["default"].model_dump(exclude={"timings_ms"})
-                         == graphs["baseline"].model_dump(exclude={"timings_ms"}))
+    out["same_graph"] = same_graph(graphs["default"], graphs["baseline"])
+    # Like with like: the HF forward on the default's decode threads (untimed), so a difference
+    # is the decoder's, not float noise of another thread count flipping an argmax.
+    hf = with_env({"GRAPHWRIT3R_STATIC_KV": "0"}, lambda: writer.generate(point_cloud=cloud, options=options))()
+    out["same_graph_same_threads"] = same_graph(graphs["default"], hf)
     return out
+
+
+def same_graph(a, b) -> bool:
+    """Whether two graphs hold the same scene: a graph's own id, creation time and timings always differ."""
+    volatile = {"id", "created_at", "timings_ms"}
+    return a.model_dump(exclude=volatile) == b.model_dump(exclude=volatile)
 
 
 def cold_start(directory: str, ply: Path, threads: int, max_new_tokens: int, rounds: int) -> dict:
@@ -224,7 +235,9 @@ def print_report(report: dict) -> None:
         print(f"{stage:<30}{warm['default']['stages_ms'].get(stage, float('nan')):>11.0f}"
               f"{warm['baseline']['stages_ms'].get(stage, float('nan')):>11.0f}")
     print(f"objects {warm['default']['objects']}, relationships {warm['default']['relationships']}; "
-          f"same graph with both decoders: {warm['same_graph']}; target <= {report['target_seconds']} s")
+          f"target <= {report['target_seconds']} s")
+    print(f"same graph as the baseline: {warm['same_graph']} (other decode threads); "
+          f"as the HF forward on the same threads: {warm['same_graph_same_threads']}")
     cold = report["cold"]
     if cold:
         torch_s = cold["seconds"]["python -c 'import torch'"]
