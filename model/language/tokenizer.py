@@ -63,15 +63,28 @@ def load_tokenizer(directory: str | Path) -> PreTrainedTokenizerFast:
 
 
 def single_token_ids(tokenizer: PreTrainedTokenizerFast, texts: Iterable[str]) -> list[int] | None:
-    """Token id of each text when every text is exactly one token, else None."""
+    """Token id of each text when every text is exactly one token, else None.
+
+    The texts are encoded in one batch by the Rust backend when it has no truncation or padding
+    set (what ``encode`` would switch off per call): a model load checks all 1,280 bins, and one
+    ``encode`` per bin is a third of a second of cold start.
+    """
     vocab = tokenizer.get_vocab()
-    ids = []
-    for text in texts:
-        token_id = vocab.get(text)
-        if token_id is None or tokenizer.encode(text, add_special_tokens=False) != [token_id]:
-            return None
-        ids.append(token_id)
+    texts = list(texts)
+    if any(vocab.get(text) is None for text in texts):
+        return None
+    ids = [vocab[text] for text in texts]
+    if [[token_id] for token_id in ids] != _encoded(tokenizer, texts):
+        return None
     return ids
+
+
+def _encoded(tokenizer: PreTrainedTokenizerFast, texts: list[str]) -> list[list[int]]:
+    """Token ids of each text without special tokens, as ``tokenizer.encode`` gives them."""
+    backend = getattr(tokenizer, "backend_tokenizer", None)
+    if backend is None or backend.truncation is not None or backend.padding is not None:
+        return [tokenizer.encode(text, add_special_tokens=False) for text in texts]
+    return [encoding.ids for encoding in backend.encode_batch(texts, add_special_tokens=False)]
 
 
 def bin_token_ids(tokenizer: PreTrainedTokenizerFast, num_bins: int = NUM_BINS) -> list[int] | None:
