@@ -12,7 +12,6 @@ from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 
 from graphwrit3r.model.io.types import ScanFormatError
-from graphwrit3r.model.tiling.writer import check_floor_area
 from graphwrit3r.schemas.api import ErrorInfo, JobAccepted, JobStatus, SceneGraphImported, SceneGraphPage
 from graphwrit3r.schemas.graph import SceneGraph
 from graphwrit3r.schemas.options import GenerateOptions
@@ -131,6 +130,10 @@ async def create_scene_graph(
             job, replayed = jobs.replay(idempotency_key or "", hit, fingerprint), True
         else:
             jobs.check_accepting()
+            # imported here: the tiling writer brings torch and transformers, which a server app
+            # serving another model (or none yet) must not pay for at import
+            from graphwrit3r.model.tiling.writer import check_floor_area
+
             try:
                 prepared = await run_in_threadpool(jobs.read, upload.files)
                 check_floor_area(prepared.point_cloud, prepared.gaussians, options, settings.tiling_limits())
