@@ -52,6 +52,11 @@ from graphwrit3r.schemas.options import UpAxis
 from .rigid import RigidTransform
 
 MAX_SAMPLE = 20_000
+# Normals are measured at a fixed stride of at most this many sample points, each from its
+# neighbours among the whole sample (so a normal is as good as before): the vote reads
+# ``MAX_VOTERS`` of them and the refinement averages thousands per direction, more add nothing
+# but time (the neighbour search and the per-point PCA were most of ``auto``'s cost).
+MAX_NORMAL_POINTS = 6_000
 NEIGHBOURS = 12
 PLANAR_RATIO = 0.05  # smallest / middle PCA eigenvalue of a point on a flat surface
 MIN_PLANAR_POINTS = 200
@@ -163,15 +168,19 @@ def estimate_up(xyz: np.ndarray) -> UpEstimate | None:
     return UpEstimate(sign * axes[chosen], axes, extents, skews, chosen, furniture)
 
 
-def planar_normals(xyz: np.ndarray) -> np.ndarray | None:
-    """Unit normals [M, 3] (unsigned) of the sample points that lie on flat surfaces."""
+def planar_normals(xyz: np.ndarray, max_points: int = MAX_NORMAL_POINTS) -> np.ndarray | None:
+    """Unit normals [M, 3] (unsigned) of the sample points that lie on flat surfaces, measured at
+    every k-th point (at most ``max_points``) from its neighbours among all of ``xyz``."""
     if len(xyz) < max(MIN_PLANAR_POINTS, NEIGHBOURS):
         return None
-    _, idx = cKDTree(xyz).query(xyz, k=NEIGHBOURS)
-    neighbours = xyz[idx] - xyz[idx].mean(axis=1, keepdims=True)
+    stride = -(-len(xyz) // max_points)
+    _, idx = cKDTree(xyz).query(xyz[::stride], k=NEIGHBOURS)
+    neighbours = xyz[idx]
+    neighbours -= neighbours.mean(axis=1, keepdims=True)
     values, vectors = np.linalg.eigh(neighbours.transpose(0, 2, 1) @ neighbours)
     flat = values[:, 0] < PLANAR_RATIO * np.maximum(values[:, 1], 1e-18)
-    if flat.sum() < MIN_PLANAR_POINTS:
+    # the share of flat points decides, as when every point had a normal
+    if flat.sum() * stride < MIN_PLANAR_POINTS:
         return None
     return vectors[flat, :, 0]
 
@@ -179,9 +188,7 @@ def planar_normals(xyz: np.ndarray) -> np.ndarray | None:
 def manhattan_axes(normals: np.ndarray) -> np.ndarray:
     """Rows: the most common normal direction, the most common one orthogonal to it, and their cross product."""
     directions = _hemisphere(VOTE_DIRECTIONS)
-    cos_cone = math.cos(math.radians(CONE_DEG))
-    voters = normals[:: max(1, len(normals) // MAX_VOTERS)].astype(np.float32)
-    votes = (np.abs(voters @ directions.T.astype(np.float32)) >= cos_cone).sum(axis=0)
+    votes = _cone_votes(normals[:: max(1, len(normals) // MAX_VOTERS)], directions)
     first = _refined(normals, directions[int(np.argmax(votes))])
     orthogonal = np.abs(directions @ first) < math.sin(math.radians(CONE_DEG))
     if orthogonal.any() and votes[orthogonal].max() > 0:
@@ -191,6 +198,17 @@ def manhattan_axes(normals: np.ndarray) -> np.ndarray:
     second = second - (second @ first) * first
     second /= np.linalg.norm(second)
     return np.stack([first, second, np.cross(first, second)])
+
+
+def _cone_votes(voters: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """How many unsigned unit normals lie within ``CONE_DEG`` of each unit direction.
+
+    Why a k-d tree: a normal n is in the cone of d when n or -n lies within the cone's chord of d,
+    so counting neighbours touches only the few (voter, direction) pairs that vote, not all of them.
+    """
+    chord = 2.0 * math.sin(math.radians(CONE_DEG) / 2.0)
+    signed = np.concatenate([voters, -voters]).astype(np.float64)
+    return cKDTree(signed).query_ball_point(directions, chord, return_length=True)
 
 
 def _refined(normals: np.ndarray, direction: np.ndarray, rounds: int = 3) -> np.ndarray:

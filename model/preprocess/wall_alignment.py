@@ -28,6 +28,10 @@ OUTLIER_MARGIN_M = 1.0  # kept beyond the 0.5th/99.5th percentiles of the plan
 MAX_PLAN_EXTENT_M = 500.0  # wider than this (after trimming outliers) is no room; histograms would get huge
 # (half-width of the searched window in degrees, step in degrees, histogram bin in metres), coarse to fine
 SEARCH_STAGES: tuple[tuple[float, float, float], ...] = ((45.0, 0.5, 0.05), (1.0, 0.05, 0.02), (0.1, 0.01, 0.01))
+# The coarse stage (180 angles, 5 cm bins) reads every k-th plan point, at most this many: each wall
+# of a room still fills its 5 cm bin with hundreds of points, so the peak within a degree is as
+# clear as with all of them, and the fine stages, which set the answer, read the whole sample.
+COARSE_POINTS = 8_000
 
 
 @dataclass(frozen=True)
@@ -107,13 +111,23 @@ def turn_quaternions(quat: np.ndarray, angle: float) -> np.ndarray:
 
 
 def _histogram_scores(xy: np.ndarray, angles: np.ndarray, bin_size: float) -> np.ndarray:
-    """Sum of squared bin counts of the projections on both turned axes, per angle."""
+    """Sum of squared bin counts of the projections on both turned axes, per angle.
+
+    One angle at a time, in float32 into reused buffers: a batch of angles as one matrix product
+    is slower (a two-column product, and arrays that leave the cache)."""
+    x, y = (np.ascontiguousarray(xy[:, i], np.float32) for i in (0, 1))
+    along, scratch = np.empty_like(x), np.empty_like(x)
     scores = np.empty(len(angles))
     for i, angle in enumerate(angles):
-        c, s = math.cos(angle), math.sin(angle)
+        c, s = np.float32(math.cos(angle)), np.float32(math.sin(angle))
         total = 0.0
-        for axis in (xy[:, 0] * c + xy[:, 1] * s, xy[:, 1] * c - xy[:, 0] * s):
-            counts = np.bincount(((axis - axis.min()) / bin_size).astype(np.int64))
+        for a, b, sign in ((x, y, 1), (y, x, -1)):  # x' = x c + y s, y' = y c - x s
+            np.multiply(a, c, out=along)
+            np.multiply(b, sign * s, out=scratch)
+            along += scratch
+            along -= along.min()
+            along *= np.float32(1.0 / bin_size)
+            counts = np.bincount(along.astype(np.int32))
             total += float(np.dot(counts, counts))
         scores[i] = total
     return scores
@@ -147,7 +161,7 @@ def _wall_yaw(xy: np.ndarray) -> float:
     for stage, (half_width, step, bin_size) in enumerate(SEARCH_STAGES):
         offsets = np.deg2rad(np.arange(-half_width, half_width, step) if stage == 0 else np.arange(-half_width, half_width + step / 2, step))
         angles = best + offsets
-        scores = _histogram_scores(xy, angles, bin_size)
+        scores = _histogram_scores(xy[:: -(-len(xy) // COARSE_POINTS)] if stage == 0 else xy, angles, bin_size)
         if stage == 0 and scores.max() < MIN_PEAK_RATIO * float(np.median(scores)):
             return 0.0
         best = float(angles[int(np.argmax(scores))])

@@ -9,9 +9,16 @@ from scipy.spatial.transform import Rotation
 from graphwrit3r.model.evaluation.robustness.conditions import Y_DOWN_FILE, Y_UP_FILE
 from graphwrit3r.model.io.types import PointCloud
 from graphwrit3r.model.preprocess.gravity import (
+    CONE_DEG,
+    MAX_NORMAL_POINTS,
+    _cone_votes,
+    _hemisphere,
+    _sample,
     _vertical_axis,
     estimate_up,
     furniture_skews,
+    manhattan_axes,
+    planar_normals,
     scan_gravity,
     turn_to_z,
 )
@@ -162,3 +169,39 @@ def test_auto_keeps_the_same_rooms_z_up(hard_rooms):
     for cloud in hard_rooms:
         error, _ = _up_error_deg(RigidTransform(), cloud)
         assert error < 1.0
+
+
+def test_cone_votes_count_the_normals_within_the_cone_of_each_direction():
+    """The k-d tree count is the plain count of |n . d| >= cos(cone) over all pairs."""
+    rng = np.random.default_rng(3)
+    normals = rng.normal(size=(3000, 3))
+    normals[:1000] = [0.0, 0.0, 1.0] + 0.03 * rng.normal(size=(1000, 3))  # a floor's worth of one direction
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    directions = _hemisphere(2000)
+    plain = (np.abs(normals @ directions.T) >= math.cos(math.radians(CONE_DEG))).sum(axis=0)
+    assert np.array_equal(_cone_votes(normals, directions), plain)
+    assert plain.max() >= 900  # the peak is really counted
+
+
+def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
+    return math.degrees(math.acos(min(1.0, abs(float(a @ b)))))
+
+
+def test_normals_of_a_strided_sample_find_the_axes_of_every_points_normals():
+    """Normals at every k-th point (neighbours from the whole sample) give the Manhattan axes that
+    normals at every point give, within a tenth of a degree, the same on every call."""
+    config = SynthConfig.preset("v3", scan_artifact_strength=1.0, make_gaussians=False,
+                                min_points=40_000, max_points=40_000)
+    for index in range(3):
+        cloud = generate_scene(scene_seed("test", 20 + index), config).point_cloud
+        xyz = _sample(cloud, None, 0)
+        assert len(xyz) > 2 * MAX_NORMAL_POINTS
+        tilt = Rotation.from_euler("xy", [1.5, -1.0], degrees=True).as_matrix()  # off every bin of the vote
+        xyz = xyz @ tilt.T
+        strided = planar_normals(xyz)
+        assert len(strided) < len(xyz) // 2  # the bounded set is what is measured
+        axes = manhattan_axes(strided)
+        every = manhattan_axes(planar_normals(xyz, max_points=len(xyz)))
+        for row in axes:
+            assert min(_angle_deg(row, other) for other in every) < 0.1
+        assert np.array_equal(axes, manhattan_axes(planar_normals(xyz)))

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from graphwrit3r.model.io.types import GaussianSplat, PointCloud
+from graphwrit3r.model.preprocess import wall_alignment
 from graphwrit3r.model.preprocess.wall_alignment import (
     WallAlignment,
     estimate_wall_yaw,
@@ -131,3 +132,22 @@ def test_scans_are_turned_as_rigid_bodies():
     assert np.allclose(turned_splats.xyz, turned.xyz)
     assert np.allclose(turned_splats.quat[0], [math.cos(0.15), 0, 0, math.sin(0.15)], atol=1e-6)
     assert np.array_equal(turned_splats.scale, splats.scale)
+
+
+def test_the_coarse_search_on_a_strided_plan_finds_the_answer_of_the_whole_cloud(monkeypatch):
+    """Every plan point in every stage, against the bounded search: within a hundredth of a degree on
+    turned generated rooms (the finest step), and the same answer on every call."""
+    config = SynthConfig.preset("v4", make_gaussians=False)
+    rng = np.random.default_rng(4)
+    bounded, whole = [], []
+    for index in range(4):
+        xyz = generate_scene(scene_seed("test", index), config).point_cloud.xyz
+        xyz = turn_about_z(xyz, float(rng.uniform(-0.7, 0.7)))
+        bounded.append(estimate_wall_yaw(xyz))
+        assert estimate_wall_yaw(xyz) == bounded[-1]
+        with monkeypatch.context() as patch:
+            patch.setattr(wall_alignment, "COARSE_POINTS", len(xyz))
+            whole.append(estimate_wall_yaw(xyz, max_points=len(xyz)))
+    for a, b in zip(bounded, whole, strict=True):
+        assert math.degrees(_quarter_turn_error(a, b)) <= 0.011
+    assert sum(b != 0.0 for b in whole) >= 3, "the turned rooms are measured, not left alone"
