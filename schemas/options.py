@@ -162,7 +162,7 @@ class GenerateOptions(BaseModel):
             "scan: each kept furniture-like object's box (not walls, floors, ceilings, doors, windows) gets"
             " its faces moved onto the scan samples around it, in its own yaw frame, leaving out the floor,"
             " the decoded walls and the other objects' boxes; boxes with too few samples, or whose fit would"
-            " change an extent beyond x0.6-x1.6, keep their decoded faces there. evidence_detail.box_fit"
+            " change an extent beyond x0.6-x2.0, keep their decoded faces there. evidence_detail.box_fit"
             " says which boxes were refitted (1). off: boxes as decoded. Needs grounding on. See docs/decoding.md."
         ),
     )

@@ -97,3 +97,52 @@ def test_walls_and_floors_are_not_fitted():
     wall = SceneObject(id=1, label="Wall", center=(-0.05, 0.0, 1.0), size=(0.2, 3.0, 2.0), yaw=0.0)
     kept = grounding.object(wall)
     assert (kept.center, kept.size) == (wall.center, wall.size) and "box_fit" not in kept.evidence_detail
+
+
+def _box_faces(rng: np.random.Generator, lo: tuple[float, float, float], hi: tuple[float, float, float], n: int) -> np.ndarray:
+    """Samples on the top and the four sides of the axis-aligned box ``lo``..``hi`` (what a scan sees of it)."""
+    lo_, hi_ = np.asarray(lo), np.asarray(hi)
+    xyz = rng.uniform(lo_, hi_, (n, 3))
+    face = rng.integers(0, 5, n)
+    for k, (axis, end) in enumerate(((0, lo_), (0, hi_), (1, lo_), (1, hi_), (2, hi_))):
+        xyz[face == k, axis] = end[axis]
+    return xyz
+
+
+def _floor(rng: np.random.Generator) -> np.ndarray:
+    return np.c_[rng.uniform(-1.5, 3.0, 12000), rng.uniform(-1.5, 1.5, 12000), rng.normal(0, 0.005, 12000)]
+
+
+def test_a_box_decoded_far_too_small_grows_to_the_whole_object():
+    rng = np.random.default_rng(3)
+    cabinet = Box((0.75, 0.0, 0.45), (1.5, 0.6, 0.9))  # the real one
+    xyz = np.concatenate([_box_faces(rng, (0.0, -0.3, 0.0), (1.5, 0.3, 0.9), 8000), _floor(rng)])
+    decoded = Box((0.5, 0.0, 0.475), (0.9, 0.4, 0.95))  # a footprint x0.6, off to one side: the real faces lie past the search box
+    fitted = fit_box(decoded, _cells(xyz), RoomShell(floor_z=0.0))
+    assert fitted is not None
+    assert np.allclose(fitted.size, cabinet.size, atol=0.05), fitted.size
+    assert np.allclose(fitted.center, cabinet.center, atol=0.03), fitted.center
+    assert box_iou(fitted, cabinet) > 0.85 > 0.5 > box_iou(decoded, cabinet)
+
+
+def test_clutter_that_does_not_touch_the_object_is_left_out():
+    rng = np.random.default_rng(4)
+    desk = Box((0.6, 0.0, 0.375), (1.2, 0.6, 0.75))
+    bin_ = _box_faces(rng, (1.35, -0.15, 0.0), (1.6, 0.15, 0.4), 1500)  # an undecoded bin 15 cm beside it
+    xyz = np.concatenate([_box_faces(rng, (0.0, -0.3, 0.0), (1.2, 0.3, 0.75), 6000), bin_, _floor(rng)])
+    fitted = fit_box(desk, _cells(xyz), RoomShell(floor_z=0.0))
+    assert fitted is not None
+    assert abs(fitted.center[0] + fitted.size[0] / 2 - 1.2) < 0.03  # its own face, not the bin's
+    assert box_iou(fitted, desk) > 0.9
+
+
+def test_a_scaled_object_comes_back_at_its_scale():
+    rng = np.random.default_rng(5)
+    template = Box((0.0, 0.0, 0.4), (1.0, 0.6, 0.8))  # what a decoder writes whatever the object's size
+    for factor in (0.8, 1.25, 1.6):
+        size = np.asarray(template.size) * (factor, factor, 1.0)  # its footprint scaled: its top is in the template
+        lo, hi = (-size[0] / 2, -size[1] / 2, 0.0), (size[0] / 2, size[1] / 2, size[2])
+        xyz = np.concatenate([_box_faces(rng, lo, hi, 8000), _floor(rng)])
+        fitted = fit_box(template, _cells(xyz), RoomShell(floor_z=0.0))
+        assert fitted is not None
+        assert np.allclose(fitted.size, size, rtol=0.05, atol=0.02), (factor, fitted.size)
