@@ -137,9 +137,20 @@ def warm_room(writer: GraphWriter, cloud, options: GenerateOptions, rounds: int)
 
 
 def same_graph(a, b) -> bool:
-    """Whether two graphs hold the same scene: a graph's own id, creation time and timings always differ."""
+    """Whether two graphs hold the same scene: a graph's own id, creation time and timings always differ,
+    and confidences are compared to 1e-4 (two decoders' float rounding moves them by about 1e-6)."""
     volatile = {"id", "created_at", "timings_ms"}
-    return a.model_dump(exclude=volatile) == b.model_dump(exclude=volatile)
+    return _rounded(a.model_dump(exclude=volatile)) == _rounded(b.model_dump(exclude=volatile))
+
+
+def _rounded(value):
+    if isinstance(value, float):
+        return round(value, 4)
+    if isinstance(value, dict):
+        return {k: _rounded(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_rounded(v) for v in value]
+    return value
 
 
 def cold_start(directory: str, ply: Path, threads: int, max_new_tokens: int, rounds: int) -> dict:

@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 import traceback
+from collections.abc import MutableMapping
 
 from graphwrit3r import __version__
 from graphwrit3r.cli_output import (
@@ -52,8 +54,23 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# Set before a command imports torch (OpenMP reads it once, when torch loads); a value the user set wins.
+# Why passive: OpenMP threads that spin while they wait hold a core that the other thread of the
+# same parallel region needs whenever another process is busy too, and the encoder's many short
+# regions then take ~15x as long (bench figures in docs/speed.md); on an idle machine sleeping
+# costs a few percent.
+THREADING_DEFAULTS = {"OMP_WAIT_POLICY": "PASSIVE"}
+
+
+def apply_threading_defaults(environ: MutableMapping[str, str] = os.environ) -> None:
+    """Fill in ``THREADING_DEFAULTS`` for any variable the environment does not set."""
+    for name, value in THREADING_DEFAULTS.items():
+        environ.setdefault(name, value)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    apply_threading_defaults()
     command = argv[0] if argv and argv[0] in COMMANDS else ""
     try:
         return _dispatch(argv)

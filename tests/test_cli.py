@@ -68,3 +68,26 @@ def test_a_closed_pipe_ends_quietly(small_ply: Path) -> None:
     stderr = proc.stderr.read().decode()
     assert proc.wait(120) == EXIT_BROKEN_PIPE
     assert "Traceback" not in stderr and "BrokenPipeError" not in stderr
+
+
+def test_threading_defaults_fill_in_only_what_the_environment_leaves_unset():
+    from graphwrit3r.cli import THREADING_DEFAULTS, apply_threading_defaults
+
+    empty: dict[str, str] = {}
+    apply_threading_defaults(empty)
+    assert empty == THREADING_DEFAULTS and empty["OMP_WAIT_POLICY"] == "PASSIVE"
+    chosen = {"OMP_WAIT_POLICY": "ACTIVE"}
+    apply_threading_defaults(chosen)
+    assert chosen == {"OMP_WAIT_POLICY": "ACTIVE"}
+
+
+def test_every_command_runs_with_the_threading_defaults(monkeypatch, capsys):
+    import os
+
+    from graphwrit3r import cli
+
+    monkeypatch.setenv("OMP_WAIT_POLICY", "unset-below")  # so teardown puts back whatever was there
+    monkeypatch.delenv("OMP_WAIT_POLICY")
+    cli.main([])  # no command: usage, after the defaults are in place for whatever a command imports
+    capsys.readouterr()
+    assert os.environ["OMP_WAIT_POLICY"] == "PASSIVE"

@@ -22,3 +22,22 @@ def test_bench_e2e_tiny_times_warm_room_cold_start_and_server_start(tmp_path, lo
     served = written["server"]
     assert set(served) == {"import_torch", "ready", "first_request", "second_request"}
     assert all(s > 0 for s in served.values())
+
+
+def test_same_graph_ignores_identity_timings_and_confidence_noise_but_not_content(load_bench):
+    from graphwrit3r.schemas.graph import Relationship, SceneGraph, SceneObject
+
+    module = load_bench("bench_e2e")
+    objects = [SceneObject(id=i, label=label, center=(2.0 * i, 0.0, 0.4), size=(0.6, 0.6, 0.8), yaw=0.0)
+               for i, label in enumerate(("chair", "table"))]
+    graph = SceneGraph(id="a", objects=objects,
+                       relationships=[Relationship(subject=0, predicate="standing on", object=1, confidence=0.77914)])
+    noisy = graph.model_copy(deep=True, update={"id": "b"})
+    noisy.relationships[0].confidence = 0.7791415  # another decoder's float rounding
+    assert module.same_graph(graph, noisy)
+    moved = graph.model_copy(deep=True)
+    moved.relationships[0].confidence = 0.79
+    assert not module.same_graph(graph, moved)
+    relabelled = graph.model_copy(deep=True)
+    relabelled.objects[0].label = "sofa"
+    assert not module.same_graph(graph, relabelled)
