@@ -27,7 +27,7 @@ from graphwrit3r.model.io.ply_scan import (
     FORMAT_PLY_POINT_CLOUD,
     NORMAL_NAMES,
 )
-from graphwrit3r.model.io.splat_math import SH_C0
+from graphwrit3r.model.io.splat_math import dc_to_rgb_inplace, normalize_quat_inplace, sigmoid_inplace
 from graphwrit3r.model.io.types import GaussianSplat, PointCloud, ReadReport
 
 CHUNK_BYTES = 1 << 18  # file bytes per chunk: buffer plus its gathered rows stay in a 1 MiB L2
@@ -222,28 +222,13 @@ def _activate(rgb: np.ndarray, opacity: np.ndarray, scale: np.ndarray, quat: np.
     """The 3DGS activations in place on one chunk (while it is in cache); returns the zero-length rotations.
 
     The caller holds ``np.errstate`` open over the whole loop (entering it per chunk costs more
-    than the arithmetic of a small chunk).
-
-    The arithmetic is ``splat_math``'s (same dtypes, same order of operations), so the values
-    equal those of ``dc_to_rgb``, ``sigmoid``, ``exp`` and ``normalize_quat`` on the whole array.
+    than the arithmetic of a small chunk). ``splat_math``'s in-place forms are the arithmetic of
+    its whole-array ones, so the values equal those of the other readers.
     """
-    np.multiply(rgb, SH_C0, out=rgb)
-    np.add(rgb, 0.5, out=rgb)
-    np.clip(rgb, 0.0, 1.0, out=rgb)
-    np.negative(opacity, out=opacity)
-    np.exp(opacity, out=opacity)
-    np.add(opacity, 1.0, out=opacity)
-    np.divide(1.0, opacity, out=opacity)
+    dc_to_rgb_inplace(rgb)
+    sigmoid_inplace(opacity)
     np.exp(scale, out=scale)
-    squares = np.square(quat, dtype=np.float64)
-    # the four squares added left to right, as np.sum over a row of four does, without its slow short-axis loop
-    norm = np.sqrt(((squares[:, 0] + squares[:, 1]) + squares[:, 2]) + squares[:, 3])[:, None]
-    np.divide(quat, norm, out=quat, casting="same_kind")
-    replace = ~(norm[:, 0] > 1e-12) & np.isfinite(norm[:, 0])
-    n_bad = int(np.count_nonzero(replace))
-    if n_bad:
-        quat[replace] = np.array([1, 0, 0, 0], np.float32)
-    return n_bad
+    return normalize_quat_inplace(quat)
 
 
 def stream_gaussians(path: str | os.PathLike, element: PlyElement, offset: int, layout: dict[str, int],
